@@ -1,0 +1,1 @@
+//! The 1 kHz controller of the da Vinci motion stack.

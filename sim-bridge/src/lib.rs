@@ -1,0 +1,1 @@
+//! The simulated world of the da Vinci motion stack.

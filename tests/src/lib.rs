@@ -1,0 +1,1 @@
+//! Multi-process tests, the latency harness and the soak.
