@@ -5,7 +5,11 @@ use crate::field::{Field, Text};
 
 /// `x` must be finite.
 pub fn finite(field: Field, x: f64) -> Result<f64> {
-    if x.is_finite() { Ok(x) } else { Err(ShmError::NonFinite { field }) }
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(ShmError::NonFinite { field })
+    }
 }
 
 /// Every element must be finite; the element index fills placeholder `slot` of `field`.
@@ -25,18 +29,36 @@ pub fn all_finite(field: Field, xs: &[f64], slot: usize) -> Result<()> {
 /// `x` must be finite and `>= 0`.
 pub fn non_negative(field: Field, x: f64) -> Result<f64> {
     finite(field, x)?;
-    if x >= 0.0 { Ok(x) } else { Err(ShmError::Invalid { field, reason: "must not be negative" }) }
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(ShmError::Invalid {
+            field,
+            reason: "must not be negative",
+        })
+    }
 }
 
 /// A length read from shared memory must be at most `max`; returns it as a `usize`.
 pub fn length(field: Field, len: u32, max: usize) -> Result<usize> {
     let n = len as usize;
-    if n <= max { Ok(n) } else { Err(ShmError::Length { field, len: u64::from(len), max: max as u64 }) }
+    if n <= max {
+        Ok(n)
+    } else {
+        Err(ShmError::Length {
+            field,
+            len: u64::from(len),
+            max: max as u64,
+        })
+    }
 }
 
 /// Text must be printable ASCII, NUL padded.
 pub fn text<const N: usize>(field: Field, t: &Text<N>) -> Result<&str> {
-    t.as_str().ok_or(ShmError::Invalid { field, reason: "not printable ASCII with NUL padding" })
+    t.as_str().ok_or(ShmError::Invalid {
+        field,
+        reason: "not printable ASCII with NUL padding",
+    })
 }
 
 /// Generates a `u32`-tagged Rust enum with `from_tag`/`tag` conversions.

@@ -44,7 +44,9 @@ impl CommonArgs {
     pub fn init_tracing(&self) {
         let filter = tracing_subscriber::EnvFilter::try_from_default_env()
             .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-        let builder = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr);
+        let builder = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr);
         // A second init (tests calling main twice) is harmless; ignore it.
         let _ = match self.log_format {
             LogFormat::Text => builder.try_init(),

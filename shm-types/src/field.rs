@@ -21,7 +21,10 @@ pub struct Field {
 impl Field {
     /// A field without indices.
     pub const fn new(template: &'static str) -> Self {
-        Self { template, index: [0; 3] }
+        Self {
+            template,
+            index: [0; 3],
+        }
     }
 
     /// A field with up to three indices.
@@ -142,7 +145,8 @@ mod tests {
     #[test]
     fn text_truncates_and_validates() {
         let mut t = Text::<8>::default();
-        write!(t, "{}", "abcdefghijk").unwrap();
+        let long = "abcdefghijk";
+        write!(t, "{long}").unwrap();
         assert_eq!(t.as_str(), Some("abcdefgh"));
         let mut bad = Text::<8>::from_str_truncated("ab");
         bad.bytes[4] = b'x';

@@ -66,7 +66,9 @@ impl SeqTracker {
             None => SeqStatus::First,
             Some((run, _)) if run != h.run_id => {
                 self.restarts += 1;
-                SeqStatus::Restart { previous_run_id: run }
+                SeqStatus::Restart {
+                    previous_run_id: run,
+                }
             }
             Some((_, last)) if h.seq == last.wrapping_add(1) => SeqStatus::InOrder,
             Some((_, last)) if h.seq > last => {
@@ -102,12 +104,19 @@ pub struct Stamper {
 impl Stamper {
     /// A stamper for a sender whose start-up nonce is `run_id`.
     pub const fn new(run_id: u64) -> Self {
-        Self { run_id, next_seq: 0 }
+        Self {
+            run_id,
+            next_seq: 0,
+        }
     }
 
     /// The next header, stamped now.
-    pub fn next(&mut self) -> Header {
-        let h = Header { run_id: self.run_id, seq: self.next_seq, stamp_ns: monotonic_ns() };
+    pub fn stamp(&mut self) -> Header {
+        let h = Header {
+            run_id: self.run_id,
+            seq: self.next_seq,
+            stamp_ns: monotonic_ns(),
+        };
         self.next_seq += 1;
         h
     }
@@ -120,12 +129,17 @@ impl Stamper {
 
 /// `CLOCK_MONOTONIC` in nanoseconds: the one clock every process of a stack shares.
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe {
         libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
     }
-    (ts.tv_sec as u64).wrapping_mul(1_000_000_000).wrapping_add(ts.tv_nsec as u64)
+    (ts.tv_sec as u64)
+        .wrapping_mul(1_000_000_000)
+        .wrapping_add(ts.tv_nsec as u64)
 }
 
 /// A fresh, non-zero run id: a nonce mixed from the clock, the pid and the kernel's random
@@ -153,7 +167,11 @@ mod tests {
     use super::*;
 
     fn h(run_id: u64, seq: u64) -> Header {
-        Header { run_id, seq, stamp_ns: 0 }
+        Header {
+            run_id,
+            seq,
+            stamp_ns: 0,
+        }
     }
 
     #[test]
@@ -162,9 +180,15 @@ mod tests {
         assert_eq!(t.observe(&h(7, 0)), SeqStatus::First);
         assert_eq!(t.observe(&h(7, 1)), SeqStatus::InOrder);
         assert_eq!(t.observe(&h(7, 4)), SeqStatus::Gap { missing: 2 });
-        assert_eq!(t.observe(&h(7, 3)), SeqStatus::Reordered { last: 4, got: 3 });
+        assert_eq!(
+            t.observe(&h(7, 3)),
+            SeqStatus::Reordered { last: 4, got: 3 }
+        );
         assert_eq!(t.observe(&h(7, 5)), SeqStatus::InOrder);
-        assert_eq!(t.observe(&h(9, 0)), SeqStatus::Restart { previous_run_id: 7 });
+        assert_eq!(
+            t.observe(&h(9, 0)),
+            SeqStatus::Restart { previous_run_id: 7 }
+        );
         assert_eq!((t.lost, t.reordered, t.restarts, t.received), (2, 1, 1, 6));
     }
 

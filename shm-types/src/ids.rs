@@ -34,7 +34,10 @@ impl ArmId {
         match tag {
             0 => Ok(Self::Needle),
             1 => Ok(Self::Gripper),
-            _ => Err(ShmError::UnknownArm { field, value: u64::from(tag) }),
+            _ => Err(ShmError::UnknownArm {
+                field,
+                value: u64::from(tag),
+            }),
         }
     }
 
@@ -85,7 +88,10 @@ impl ArmMask {
     /// The mask read from the wire; empty masks and unknown bits are refused.
     pub fn from_bits(field: Field, bits: u32) -> Result<Self> {
         if bits == 0 || bits > 3 {
-            return Err(ShmError::UnknownArm { field, value: u64::from(bits) });
+            return Err(ShmError::UnknownArm {
+                field,
+                value: u64::from(bits),
+            });
         }
         // bits is 1..=3 here, so it fits in u8.
         Ok(Self(bits as u8))
@@ -146,7 +152,12 @@ impl RobotLimits {
                     // j < JOINTS_PER_ARM, so it fits in u32.
                     *s = j as u32;
                 }
-                return Err(ShmError::JointLimit { field: f, value: v, min: lo, max: hi });
+                return Err(ShmError::JointLimit {
+                    field: f,
+                    value: v,
+                    min: lo,
+                    max: hi,
+                });
             }
         }
         Ok(())

@@ -20,11 +20,17 @@ pub struct Instance(String);
 impl Instance {
     /// Validates `name`: 1 to 40 characters of `[a-z0-9_-]`, starting with a letter or digit.
     pub fn new(name: &str) -> Result<Self> {
-        let refuse = |reason: &str| ShmError::Name { name: name.to_owned(), reason: reason.to_owned() };
+        let refuse = |reason: &str| ShmError::Name {
+            name: name.to_owned(),
+            reason: reason.to_owned(),
+        };
         if name.is_empty() || name.len() > MAX_INSTANCE_LEN {
             return Err(refuse("an instance name has 1 to 40 characters"));
         }
-        if !name.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_' || b == b'-') {
+        if !name
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_' || b == b'-')
+        {
             return Err(refuse("an instance name uses only a-z, 0-9, '_' and '-'"));
         }
         if !name.as_bytes()[0].is_ascii_alphanumeric() {

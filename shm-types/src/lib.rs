@@ -45,12 +45,16 @@ pub use field::{Field, Text};
 pub use header::{Header, SeqStatus, SeqTracker, Stamper, monotonic_ns, new_run_id};
 pub use ids::{ArmId, ArmJoints, ArmMask, JAW, JOINTS_PER_ARM, MAX_COMPOSITE, N_ARMS, RobotLimits};
 pub use instance::Instance;
-pub use msg::arm_state::{ArmState, ArmTickState, NeedleHolder, OperatingState, validate_arm_state};
+pub use msg::arm_state::{
+    ArmState, ArmTickState, NeedleHolder, OperatingState, validate_arm_state,
+};
 pub use msg::command::{Command, CommandKind, validate_command};
 pub use msg::event::{Event, EventKind, NO_ARM, validate_event};
 pub use msg::heartbeat::{Heartbeat, Role, validate_heartbeat};
 pub use msg::loop_stats::{LoopStats, Percentiles, validate_loop_stats};
-pub use msg::path::{MAX_STEPS, MAX_WAYPOINTS, Path, Step, StepKind, ValidPath, ValidStep, validate_path};
+pub use msg::path::{
+    MAX_STEPS, MAX_WAYPOINTS, Path, Step, StepKind, ValidPath, ValidStep, validate_path,
+};
 pub use msg::plan_request::{Budget, PlanRequest, PlanTask, TaskKind, validate_plan_request};
 pub use msg::plan_result::{
     FailReason, PlanResult, PlanStats, PlanStatus, TerminatedBy, validate_plan_result,

@@ -79,7 +79,10 @@ impl Transport {
             .config(&config)
             .signal_handling_mode(mode)
             .create::<ipc::Service>()
-            .map_err(|e| ShmError::Node { node: node_name.to_owned(), detail: format!("{e:?}") })?;
+            .map_err(|e| ShmError::Node {
+                node: node_name.to_owned(),
+                detail: format!("{e:?}"),
+            })?;
         Ok(Self {
             node,
             instance: instance.clone(),
@@ -127,8 +130,16 @@ impl Transport {
             .publisher_builder()
             .max_loaned_samples(PUBLISHER_LOANS)
             .create()
-            .map_err(|e| ShmError::Port { port: "publisher", service: service.clone(), detail: format!("{e:?}") })?;
-        Ok(Publisher { inner, stamper: Stamper::new(self.run_id), _t: PhantomData })
+            .map_err(|e| ShmError::Port {
+                port: "publisher",
+                service: service.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        Ok(Publisher {
+            inner,
+            stamper: Stamper::new(self.run_id),
+            _t: PhantomData,
+        })
     }
 
     /// A subscriber of `T` with a buffer of `buffer` samples (clamped to the QoS maximum).
@@ -139,14 +150,19 @@ impl Transport {
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, T::QOS.max_subscriber_buffer))
             .create()
-            .map_err(|e| ShmError::Port { port: "subscriber", service: service.clone(), detail: format!("{e:?}") })?;
+            .map_err(|e| ShmError::Port {
+                port: "subscriber",
+                service: service.clone(),
+                detail: format!("{e:?}"),
+            })?;
         Ok(Subscriber { inner })
     }
 
     fn open_service<T: Message>(
         &self,
         service: &str,
-    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>> {
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>>
+    {
         let name: ServiceName = service.try_into().map_err(|e| ShmError::Name {
             name: service.to_owned(),
             reason: format!("not a valid service name: {e:?}"),
@@ -179,7 +195,11 @@ impl Transport {
                 }
             }
         }
-        Err(ShmError::Service { service: service.to_owned(), attempts: OPEN_ATTEMPTS, detail: last })
+        Err(ShmError::Service {
+            service: service.to_owned(),
+            attempts: OPEN_ATTEMPTS,
+            detail: last,
+        })
     }
 }
 
@@ -202,10 +222,10 @@ impl<T: Message> Publisher<T> {
     /// No allocation and no copy of the payload beyond the zeroing: the real-time loop
     /// publishes its state with this.
     pub fn publish_with(&mut self, fill: impl FnOnce(&mut T)) -> Result<usize> {
-        let mut sample = self
-            .inner
-            .loan_uninit()
-            .map_err(|source| ShmError::Loan { service: T::SERVICE, source })?;
+        let mut sample = self.inner.loan_uninit().map_err(|source| ShmError::Loan {
+            service: T::SERVICE,
+            source,
+        })?;
         let ptr = sample.payload_mut().as_mut_ptr();
         // SAFETY: `ptr` points at the loaned, exclusively owned payload slot of size
         // `size_of::<T>()`; `Message` guarantees the all-zero pattern is a valid `T`, so
@@ -216,8 +236,11 @@ impl<T: Message> Publisher<T> {
         };
         let mut sample = sample;
         fill(sample.payload_mut());
-        *sample.payload_mut().header_mut() = self.stamper.next();
-        sample.send().map_err(|source| ShmError::Send { service: T::SERVICE, source })
+        *sample.payload_mut().header_mut() = self.stamper.stamp();
+        sample.send().map_err(|source| ShmError::Send {
+            service: T::SERVICE,
+            source,
+        })
     }
 
     /// Sends a copy of `msg` with a fresh header.
@@ -228,11 +251,17 @@ impl<T: Message> Publisher<T> {
     /// Sends `msg` exactly as given, header included, without stamping. For replay and for
     /// tests that inject adversarial payloads.
     pub fn publish_raw(&mut self, msg: &T) -> Result<usize> {
-        let sample = self
-            .inner
-            .loan_uninit()
-            .map_err(|source| ShmError::Loan { service: T::SERVICE, source })?;
-        sample.write_payload(*msg).send().map_err(|source| ShmError::Send { service: T::SERVICE, source })
+        let sample = self.inner.loan_uninit().map_err(|source| ShmError::Loan {
+            service: T::SERVICE,
+            source,
+        })?;
+        sample
+            .write_payload(*msg)
+            .send()
+            .map_err(|source| ShmError::Send {
+                service: T::SERVICE,
+                source,
+            })
     }
 
     /// The run id stamped into this publisher's messages.
@@ -253,7 +282,10 @@ impl<T: Message> Subscriber<T> {
     /// # Performance
     /// About 70 ns when nothing is waiting; no allocation.
     pub fn receive(&self) -> Result<Option<Sample<ipc::Service, T, ()>>> {
-        self.inner.receive().map_err(|source| ShmError::Receive { service: T::SERVICE, source })
+        self.inner.receive().map_err(|source| ShmError::Receive {
+            service: T::SERVICE,
+            source,
+        })
     }
 
     /// The next message copied out of shared memory, so that a misbehaving publisher cannot
@@ -276,10 +308,10 @@ impl<T: Message> Subscriber<T> {
 fn remove_dead_nodes(config: &Config) -> usize {
     let mut removed = 0;
     let _ = Node::<ipc::Service>::list(config, |state| {
-        if let NodeState::Dead(view) = state {
-            if view.try_remove_stale_resources().is_ok() {
-                removed += 1;
-            }
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            removed += 1;
         }
         CallbackProgression::Continue
     });
@@ -294,8 +326,13 @@ pub fn shm_free_bytes() -> Result<u64> {
     let rc = unsafe { libc::statvfs(path.as_ptr(), &mut st) };
     if rc != 0 {
         let errno = std::io::Error::last_os_error().raw_os_error().unwrap_or(0);
-        return Err(ShmError::ShmStat { path: SHM_PATH, errno });
+        return Err(ShmError::ShmStat {
+            path: SHM_PATH,
+            errno,
+        });
     }
+    // The field widths differ between targets; both are unsigned and at most 64 bits.
+    #[allow(clippy::useless_conversion)]
     Ok(u64::from(st.f_bavail).saturating_mul(u64::from(st.f_frsize)))
 }
 
@@ -304,7 +341,12 @@ pub fn shm_free_bytes() -> Result<u64> {
 fn check_shm_room(needed: u64, service: &str) -> Result<()> {
     let free = shm_free_bytes()?;
     if free < needed {
-        return Err(ShmError::ShmTooSmall { path: SHM_PATH, free, needed, service: service.to_owned() });
+        return Err(ShmError::ShmTooSmall {
+            path: SHM_PATH,
+            free,
+            needed,
+            service: service.to_owned(),
+        });
     }
     Ok(())
 }

@@ -1,4 +1,5 @@
 //! One test per corruption class: each is rejected with the field it names.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 
@@ -17,7 +18,13 @@ fn valid_samples_pass() {
     let steps: Vec<_> = v.steps().collect();
     assert_eq!(v.waypoint(&steps[0], 2).unwrap().len(), 10);
     assert!(v.waypoint(&steps[0], 3).is_none());
-    assert!(matches!(steps[1], ValidStep::Jaw { arm: ArmId::Gripper, .. }));
+    assert!(matches!(
+        steps[1],
+        ValidStep::Jaw {
+            arm: ArmId::Gripper,
+            ..
+        }
+    ));
     let r = plan_request();
     let vr = validate_plan_request(&r, Some(&limits())).unwrap();
     assert_eq!(vr.scenario, "free_handoff");
@@ -50,7 +57,10 @@ fn nan_is_rejected_with_its_field() {
 
     let mut p = path();
     p.steps[1].dwell_s = f64::NAN;
-    assert_eq!(field_of(&validate_path(&p, None).unwrap_err()), "steps[1].dwell_s");
+    assert_eq!(
+        field_of(&validate_path(&p, None).unwrap_err()),
+        "steps[1].dwell_s"
+    );
 }
 
 #[test]
@@ -58,7 +68,17 @@ fn out_of_range_lengths_are_rejected_not_indexed() {
     let mut p = path();
     p.n_waypoints = 4_000_000_000;
     let e = validate_path(&p, None).unwrap_err();
-    assert!(matches!(e, ShmError::Length { len: 4_000_000_000, max: 256, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            ShmError::Length {
+                len: 4_000_000_000,
+                max: 256,
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert_eq!(field_of(&e), "n_waypoints");
 
     let mut p = path();
@@ -74,15 +94,24 @@ fn out_of_range_lengths_are_rejected_not_indexed() {
 
     let mut p = path();
     p.steps[0].count = 1;
-    assert_eq!(field_of(&validate_path(&p, None).unwrap_err()), "steps[0].count");
+    assert_eq!(
+        field_of(&validate_path(&p, None).unwrap_err()),
+        "steps[0].count"
+    );
 
     let mut p = path();
     p.n_steps = 0;
-    assert!(matches!(validate_path(&p, None).unwrap_err(), ShmError::Invalid { .. }));
+    assert!(matches!(
+        validate_path(&p, None).unwrap_err(),
+        ShmError::Invalid { .. }
+    ));
 
     let mut r = plan_request();
     r.budget.wall_ms = u32::MAX;
-    assert_eq!(field_of(&validate_plan_request(&r, None).unwrap_err()), "budget.wall_ms");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, None).unwrap_err()),
+        "budget.wall_ms"
+    );
 }
 
 #[test]
@@ -95,21 +124,36 @@ fn bad_tags_are_rejected() {
 
     let mut p = path();
     p.steps[0].contacts = 0x80;
-    assert_eq!(field_of(&validate_path(&p, None).unwrap_err()), "steps[0].contacts");
+    assert_eq!(
+        field_of(&validate_path(&p, None).unwrap_err()),
+        "steps[0].contacts"
+    );
 
     let mut r = plan_request();
     r.task = 0;
-    assert_eq!(field_of(&validate_plan_request(&r, None).unwrap_err()), "task");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, None).unwrap_err()),
+        "task"
+    );
     let mut r = plan_request();
     r.flags = 1 << 9;
-    assert_eq!(field_of(&validate_plan_request(&r, None).unwrap_err()), "flags");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, None).unwrap_err()),
+        "flags"
+    );
 
     let mut s = arm_state();
     s.arms[1].operating_state = 77;
-    assert_eq!(field_of(&validate_arm_state(&s, None).unwrap_err()), "arms[1].operating_state");
+    assert_eq!(
+        field_of(&validate_arm_state(&s, None).unwrap_err()),
+        "arms[1].operating_state"
+    );
     let mut s = arm_state();
     s.needle_holder = 0;
-    assert_eq!(field_of(&validate_arm_state(&s, None).unwrap_err()), "needle_holder");
+    assert_eq!(
+        field_of(&validate_arm_state(&s, None).unwrap_err()),
+        "needle_holder"
+    );
 
     let mut e = event();
     e.kind = 1000;
@@ -135,22 +179,37 @@ fn unknown_arms_are_rejected() {
 
     let mut p = path();
     p.steps[0].arm_mask = 0;
-    assert!(matches!(validate_path(&p, None).unwrap_err(), ShmError::UnknownArm { value: 0, .. }));
+    assert!(matches!(
+        validate_path(&p, None).unwrap_err(),
+        ShmError::UnknownArm { value: 0, .. }
+    ));
 
     let mut p = path();
     p.steps[1].jaw_arm = 2;
-    assert_eq!(field_of(&validate_path(&p, None).unwrap_err()), "steps[1].jaw_arm");
+    assert_eq!(
+        field_of(&validate_path(&p, None).unwrap_err()),
+        "steps[1].jaw_arm"
+    );
     let mut p = path();
     p.steps[1].jaw_arm = 0x1_00;
-    assert_eq!(field_of(&validate_path(&p, None).unwrap_err()), "steps[1].jaw_arm");
+    assert_eq!(
+        field_of(&validate_path(&p, None).unwrap_err()),
+        "steps[1].jaw_arm"
+    );
 
     let mut e = event();
     e.arm = 5;
-    assert!(matches!(validate_event(&e).unwrap_err(), ShmError::UnknownArm { .. }));
+    assert!(matches!(
+        validate_event(&e).unwrap_err(),
+        ShmError::UnknownArm { .. }
+    ));
     let mut r = plan_request();
     r.task = TaskKind::TipGoal.tag();
     r.arm_mask = 3;
-    assert_eq!(field_of(&validate_plan_request(&r, None).unwrap_err()), "arm_mask");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, None).unwrap_err()),
+        "arm_mask"
+    );
 }
 
 #[test]
@@ -161,7 +220,9 @@ fn joints_outside_limits_are_rejected_only_with_a_robot() {
     assert!(validate_path(&p, None).is_ok());
     let e = validate_path(&p, Some(&limits())).unwrap_err();
     match e {
-        ShmError::JointLimit { value, min, max, .. } => {
+        ShmError::JointLimit {
+            value, min, max, ..
+        } => {
             assert_eq!((value, min, max), (2.1, -1.30, 1.30));
         }
         other => panic!("{other}"),
@@ -170,15 +231,24 @@ fn joints_outside_limits_are_rejected_only_with_a_robot() {
 
     let mut p = path();
     p.steps[1].jaw_target = 1.5;
-    assert_eq!(field_of(&validate_path(&p, Some(&limits())).unwrap_err()), "steps[1].jaw_target");
+    assert_eq!(
+        field_of(&validate_path(&p, Some(&limits())).unwrap_err()),
+        "steps[1].jaw_target"
+    );
 
     let mut r = plan_request();
     r.joint_goal[1][0] = -3.5;
-    assert_eq!(field_of(&validate_plan_request(&r, Some(&limits())).unwrap_err()), "joint_goal[1][0]");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, Some(&limits())).unwrap_err()),
+        "joint_goal[1][0]"
+    );
 
     let mut s = arm_state();
     s.arms[0].setpoint_p[3] = 0.3;
-    assert_eq!(field_of(&validate_arm_state(&s, Some(&limits())).unwrap_err()), "arms[0].setpoint_p[3]");
+    assert_eq!(
+        field_of(&validate_arm_state(&s, Some(&limits())).unwrap_err()),
+        "arms[0].setpoint_p[3]"
+    );
 }
 
 #[test]
@@ -186,15 +256,30 @@ fn overlapping_steps_and_bad_text_are_rejected() {
     let mut p = path();
     p.n_steps = 3;
     p.n_waypoints = 5;
-    p.steps[2] = Step { kind: StepKind::Move.tag(), arm_mask: 1, first: 1, count: 3, ..Default::default() };
-    assert_eq!(field_of(&validate_path(&p, None).unwrap_err()), "steps[2].first");
+    p.steps[2] = Step {
+        kind: StepKind::Move.tag(),
+        arm_mask: 1,
+        first: 1,
+        count: 3,
+        ..Default::default()
+    };
+    assert_eq!(
+        field_of(&validate_path(&p, None).unwrap_err()),
+        "steps[2].first"
+    );
 
     let mut r = plan_request();
     r.scenario.bytes[20] = b'x';
-    assert_eq!(field_of(&validate_plan_request(&r, None).unwrap_err()), "scenario");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, None).unwrap_err()),
+        "scenario"
+    );
     let mut r = plan_request();
     r.scenario = Text::default();
-    assert_eq!(field_of(&validate_plan_request(&r, None).unwrap_err()), "scenario");
+    assert_eq!(
+        field_of(&validate_plan_request(&r, None).unwrap_err()),
+        "scenario"
+    );
 
     let mut c = command();
     c.kind = CommandKind::Reset.tag();
@@ -206,5 +291,8 @@ fn error_messages_name_the_field() {
     let mut p = path();
     p.waypoints[2][6] = 2.1;
     let msg = validate_path(&p, Some(&limits())).unwrap_err().to_string();
-    assert_eq!(msg, "waypoints[2][6]: 2.1 outside the joint limits [-1.3, 1.3]");
+    assert_eq!(
+        msg,
+        "waypoints[2][6]: 2.1 outside the joint limits [-1.3, 1.3]"
+    );
 }

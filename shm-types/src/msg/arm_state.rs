@@ -142,8 +142,10 @@ pub fn validate_arm_state(m: &ArmState, limits: Option<&RobotLimits>) -> Result<
     for arm in ArmId::ALL {
         let a = &m.arms[arm.index()];
         let i = u32::from(arm.tag());
-        operating[arm.index()] =
-            OperatingState::from_tag(Field::at("arms[].operating_state", [i, 0, 0]), a.operating_state)?;
+        operating[arm.index()] = OperatingState::from_tag(
+            Field::at("arms[].operating_state", [i, 0, 0]),
+            a.operating_state,
+        )?;
         let vectors: [(&'static str, &ArmJoints); 7] = [
             ("arms[].measured_p[]", &a.measured_p),
             ("arms[].measured_v[]", &a.measured_v),
@@ -157,7 +159,12 @@ pub fn validate_arm_state(m: &ArmState, limits: Option<&RobotLimits>) -> Result<
             check::all_finite(Field::at(name, [i, 0, 0]), v, 1)?;
         }
         if let Some(l) = limits {
-            l.check_arm(arm, &a.setpoint_p, Field::at("arms[].setpoint_p[]", [i, 0, 0]), 1)?;
+            l.check_arm(
+                arm,
+                &a.setpoint_p,
+                Field::at("arms[].setpoint_p[]", [i, 0, 0]),
+                1,
+            )?;
         }
     }
     if m.step as usize > crate::msg::path::MAX_STEPS {
@@ -167,5 +174,8 @@ pub fn validate_arm_state(m: &ArmState, limits: Option<&RobotLimits>) -> Result<
             max: crate::msg::path::MAX_STEPS as u64,
         });
     }
-    Ok(ValidArmState { operating, needle_holder })
+    Ok(ValidArmState {
+        operating,
+        needle_holder,
+    })
 }

@@ -75,10 +75,21 @@ pub struct ValidCommand<'a> {
 /// Validates a command: kind, arms, and a scenario name for `Reset`.
 pub fn validate_command(m: &Command) -> Result<ValidCommand<'_>> {
     let kind = CommandKind::from_tag(Field::new("kind"), m.kind)?;
-    let arms = if m.arm_mask == 0 { ArmMask::BOTH } else { ArmMask::from_bits(Field::new("arm_mask"), m.arm_mask)? };
+    let arms = if m.arm_mask == 0 {
+        ArmMask::BOTH
+    } else {
+        ArmMask::from_bits(Field::new("arm_mask"), m.arm_mask)?
+    };
     let scenario = check::text(Field::new("scenario"), &m.scenario)?;
     if kind == CommandKind::Reset && scenario.is_empty() {
-        return Err(ShmError::Invalid { field: Field::new("scenario"), reason: "reset needs a scenario" });
+        return Err(ShmError::Invalid {
+            field: Field::new("scenario"),
+            reason: "reset needs a scenario",
+        });
     }
-    Ok(ValidCommand { kind, arms, scenario })
+    Ok(ValidCommand {
+        kind,
+        arms,
+        scenario,
+    })
 }

@@ -116,8 +116,10 @@ pub fn validate_event(m: &Event) -> Result<ValidEvent<'_>> {
     let arm = if m.arm == NO_ARM {
         None
     } else {
-        let tag = u8::try_from(m.arm)
-            .map_err(|_| ShmError::UnknownArm { field: Field::new("arm"), value: u64::from(m.arm) })?;
+        let tag = u8::try_from(m.arm).map_err(|_| ShmError::UnknownArm {
+            field: Field::new("arm"),
+            value: u64::from(m.arm),
+        })?;
         Some(ArmId::from_tag(Field::new("arm"), tag)?)
     };
     let detail = check::text(Field::new("detail"), &m.detail)?;

@@ -77,18 +77,34 @@ message!(
 /// Validates loop statistics: a non-zero period, ordered percentiles, counts that add up.
 pub fn validate_loop_stats(m: &LoopStats) -> Result<()> {
     if m.nominal_period_ns == 0 {
-        return Err(ShmError::Invalid { field: Field::new("nominal_period_ns"), reason: "is zero" });
+        return Err(ShmError::Invalid {
+            field: Field::new("nominal_period_ns"),
+            reason: "is zero",
+        });
     }
-    for (name, p) in [("period_ns", &m.period_ns), ("lateness_ns", &m.lateness_ns), ("compute_ns", &m.compute_ns)] {
+    for (name, p) in [
+        ("period_ns", &m.period_ns),
+        ("lateness_ns", &m.lateness_ns),
+        ("compute_ns", &m.compute_ns),
+    ] {
         if !(p.p50 <= p.p90 && p.p90 <= p.p99 && p.p99 <= p.p999 && p.p999 <= p.max) {
-            return Err(ShmError::Invalid { field: Field::new(name), reason: "percentiles not ordered" });
+            return Err(ShmError::Invalid {
+                field: Field::new(name),
+                reason: "percentiles not ordered",
+            });
         }
     }
     if m.window_missed > m.total_missed || m.window_ticks > m.total_ticks {
-        return Err(ShmError::Invalid { field: Field::new("window_ticks"), reason: "window exceeds total" });
+        return Err(ShmError::Invalid {
+            field: Field::new("window_ticks"),
+            reason: "window exceeds total",
+        });
     }
     if m.rt_flags & !(RT_FIFO | RT_MLOCK | RT_AFFINITY) != 0 {
-        return Err(ShmError::BadTag { field: Field::new("rt_flags"), value: u64::from(m.rt_flags) });
+        return Err(ShmError::BadTag {
+            field: Field::new("rt_flags"),
+            value: u64::from(m.rt_flags),
+        });
     }
     Ok(())
 }

@@ -163,9 +163,9 @@ impl<'a> ValidPath<'a> {
     /// `None` for a jaw step or `i >= count`.
     pub fn waypoint(&self, step: &ValidStep, i: usize) -> Option<&'a [f64]> {
         match *step {
-            ValidStep::Move { arms, first, count, .. } if i < count => {
-                Some(&self.path.waypoints[first + i][..arms.composite_len()])
-            }
+            ValidStep::Move {
+                arms, first, count, ..
+            } if i < count => Some(&self.path.waypoints[first + i][..arms.composite_len()]),
             _ => None,
         }
     }
@@ -178,7 +178,10 @@ impl<'a> ValidPath<'a> {
 
 fn contacts(field: Field, bits: u32) -> Result<Contacts> {
     if bits & !KNOWN_CONTACTS != 0 {
-        return Err(ShmError::BadTag { field, value: u64::from(bits) });
+        return Err(ShmError::BadTag {
+            field,
+            value: u64::from(bits),
+        });
     }
     Ok(Contacts {
         receiver_jaw_needle: bits & CONTACT_RECEIVER_JAW_NEEDLE != 0,
@@ -195,7 +198,10 @@ fn contacts(field: Field, bits: u32) -> Result<Contacts> {
 pub fn validate_path<'a>(m: &'a Path, limits: Option<&RobotLimits>) -> Result<ValidPath<'a>> {
     let n_steps = check::length(Field::new("n_steps"), m.n_steps, MAX_STEPS)?;
     if n_steps == 0 {
-        return Err(ShmError::Invalid { field: Field::new("n_steps"), reason: "a path has no steps" });
+        return Err(ShmError::Invalid {
+            field: Field::new("n_steps"),
+            reason: "a path has no steps",
+        });
     }
     let n_waypoints = check::length(Field::new("n_waypoints"), m.n_waypoints, MAX_WAYPOINTS)?;
     let mut steps = [None; MAX_STEPS];
@@ -245,16 +251,31 @@ pub fn validate_path<'a>(m: &'a Path, limits: Option<&RobotLimits>) -> Result<Va
                             q.copy_from_slice(&w[k * JOINTS_PER_ARM..(k + 1) * JOINTS_PER_ARM]);
                             l.check_arm(arm, &q, field, 1).map_err(|e| match e {
                                 // Report the index into the composite vector.
-                                ShmError::JointLimit { mut field, value, min, max } => {
+                                ShmError::JointLimit {
+                                    mut field,
+                                    value,
+                                    min,
+                                    max,
+                                } => {
                                     field.index[1] += (k * JOINTS_PER_ARM) as u32;
-                                    ShmError::JointLimit { field, value, min, max }
+                                    ShmError::JointLimit {
+                                        field,
+                                        value,
+                                        min,
+                                        max,
+                                    }
                                 }
                                 other => other,
                             })?;
                         }
                     }
                 }
-                ValidStep::Move { arms, first, count, contacts: allowed }
+                ValidStep::Move {
+                    arms,
+                    first,
+                    count,
+                    contacts: allowed,
+                }
             }
             StepKind::Jaw => {
                 let arm_tag = u8::try_from(s.jaw_arm).unwrap_or(u8::MAX);
@@ -278,9 +299,18 @@ pub fn validate_path<'a>(m: &'a Path, limits: Option<&RobotLimits>) -> Result<Va
                         reason: "longer than MAX_DWELL_S",
                     });
                 }
-                ValidStep::Jaw { arm, target, dwell_s, contacts: allowed }
+                ValidStep::Jaw {
+                    arm,
+                    target,
+                    dwell_s,
+                    contacts: allowed,
+                }
             }
         });
     }
-    Ok(ValidPath { path: m, steps, n_steps })
+    Ok(ValidPath {
+        path: m,
+        steps,
+        n_steps,
+    })
 }

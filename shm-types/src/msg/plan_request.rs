@@ -142,7 +142,10 @@ pub fn validate_plan_request<'a>(
 ) -> Result<ValidPlanRequest<'a>> {
     let kind = TaskKind::from_tag(Field::new("task"), m.task)?;
     if m.flags & !KNOWN_FLAGS != 0 {
-        return Err(ShmError::BadTag { field: Field::new("flags"), value: u64::from(m.flags) });
+        return Err(ShmError::BadTag {
+            field: Field::new("flags"),
+            value: u64::from(m.flags),
+        });
     }
     if m.budget.wall_ms > MAX_WALL_MS {
         return Err(ShmError::Length {
@@ -153,7 +156,10 @@ pub fn validate_plan_request<'a>(
     }
     let scenario = check::text(Field::new("scenario"), &m.scenario)?;
     if scenario.is_empty() {
-        return Err(ShmError::Invalid { field: Field::new("scenario"), reason: "is empty" });
+        return Err(ShmError::Invalid {
+            field: Field::new("scenario"),
+            reason: "is empty",
+        });
     }
     let task = match kind {
         TaskKind::JointGoal => {
@@ -165,7 +171,10 @@ pub fn validate_plan_request<'a>(
                     l.check_arm(arm, &m.joint_goal[arm.index()], field, 1)?;
                 }
             }
-            PlanTask::JointGoal { arms, goal: m.joint_goal }
+            PlanTask::JointGoal {
+                arms,
+                goal: m.joint_goal,
+            }
         }
         TaskKind::TipGoal => {
             let mask = ArmMask::from_bits(Field::new("arm_mask"), m.arm_mask)?;
@@ -185,7 +194,9 @@ pub fn validate_plan_request<'a>(
                 any_orientation: m.flags & FLAG_ANY_ORIENTATION != 0,
             }
         }
-        TaskKind::Handoff => PlanTask::Handoff { fixed_pose: m.flags & FLAG_FIXED_HANDOFF != 0 },
+        TaskKind::Handoff => PlanTask::Handoff {
+            fixed_pose: m.flags & FLAG_FIXED_HANDOFF != 0,
+        },
         TaskKind::ScenarioStart => PlanTask::ScenarioStart,
     };
     Ok(ValidPlanRequest {

@@ -162,5 +162,10 @@ pub fn validate_plan_result(m: &PlanResult) -> Result<ValidPlanResult<'_>> {
     check::non_negative(Field::new("stats.cost"), m.stats.cost)?;
     check::non_negative(Field::new("stats.execution_s"), m.stats.execution_s)?;
     let detail = check::text(Field::new("detail"), &m.detail)?;
-    Ok(ValidPlanResult { status, reason, terminated_by, detail })
+    Ok(ValidPlanResult {
+        status,
+        reason,
+        terminated_by,
+        detail,
+    })
 }

@@ -1,5 +1,5 @@
 //! Valid sample payloads that tests corrupt one field at a time.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use shm_types::msg::path::CONTACT_RECEIVER_JAW_NEEDLE;
 use shm_types::*;
@@ -7,11 +7,18 @@ use shm_types::*;
 pub fn limits() -> RobotLimits {
     let min = [-2.9671, -1.30, -2.80, -0.20, 0.0];
     let max = [2.9671, 1.30, 2.80, 0.25, 1.20];
-    RobotLimits { min: [min; 2], max: [max; 2] }
+    RobotLimits {
+        min: [min; 2],
+        max: [max; 2],
+    }
 }
 
 pub fn header() -> Header {
-    Header { run_id: 0x1234, seq: 7, stamp_ns: 99 }
+    Header {
+        run_id: 0x1234,
+        seq: 7,
+        stamp_ns: 99,
+    }
 }
 
 /// A two-step path: a two-arm move of 3 waypoints, then a gripper jaw close.
@@ -25,7 +32,13 @@ pub fn path() -> Path {
     p.robot_hash = 5;
     p.n_steps = 2;
     p.n_waypoints = 3;
-    p.steps[0] = Step { kind: StepKind::Move.tag(), arm_mask: 3, first: 0, count: 3, ..Default::default() };
+    p.steps[0] = Step {
+        kind: StepKind::Move.tag(),
+        arm_mask: 3,
+        first: 0,
+        count: 3,
+        ..Default::default()
+    };
     p.steps[1] = Step {
         kind: StepKind::Jaw.tag(),
         jaw_arm: 1,
@@ -95,7 +108,13 @@ pub fn loop_stats() -> LoopStats {
     l.nominal_period_ns = 1_000_000;
     l.window_ticks = 1000;
     l.total_ticks = 5000;
-    l.period_ns = Percentiles { p50: 1_000_000, p90: 1_000_100, p99: 1_050_000, p999: 1_200_000, max: 1_500_000 };
+    l.period_ns = Percentiles {
+        p50: 1_000_000,
+        p90: 1_000_100,
+        p99: 1_050_000,
+        p999: 1_200_000,
+        max: 1_500_000,
+    };
     l
 }
 
