@@ -51,6 +51,13 @@ wire_enum! {
         Reset = 17,
         /// A hold began braking along the path.
         HoldStarted = 18,
+        /// No planner heartbeat for the supervision bound (250 ms): the current path
+        /// finishes, then the arms hold.
+        PlannerLost = 19,
+        /// The planner's heartbeat is back.
+        PlannerBack = 20,
+        /// The controller is shutting down; the arms brake to rest.
+        ShuttingDown = 21,
     }
 }
 
