@@ -114,6 +114,7 @@ struct RawCorridor {
 #[serde(deny_unknown_fields)]
 struct RawCollision {
     self_skip: Vec<[String; 2]>,
+    jaw_opening: bool,
 }
 
 #[derive(Debug, Deserialize)]
@@ -300,6 +301,9 @@ pub struct Setup {
     pub corridor: Corridor,
     /// Extra self-collision pairs to skip (besides adjacent capsules), normalized `a < b`.
     pub self_skip: Vec<(Link, Link)>,
+    /// Whether the jaw halves open with the jaw angle in collision checks (`false`: both
+    /// halves stay on the tool axis, the scene proposal's single closed-jaw capsule).
+    pub jaw_opening: bool,
 }
 
 impl Setup {
@@ -641,6 +645,7 @@ fn validate_setup(p: &str, s: &RawSetup) -> Result<Setup> {
         handoff,
         corridor,
         self_skip,
+        jaw_opening: s.collision.jaw_opening,
     })
 }
 

@@ -208,6 +208,12 @@ pub struct ArmKinematics {
     pub jaw_dir: Vector3<f64>,
     /// Weights of the setup's joint metric (used to pick IK branches near a seed).
     pub weights: [f64; 5],
+    /// Whether the jaw halves open with `q[4]` (the setup's `collision.jaw_opening`).
+    pub jaw_opening: bool,
+    /// Shaft capsule end in frame 6: the pivot moved back by the shaft radius, so that the
+    /// capsule's end cap ends at the pivot instead of overshooting into the jaw (where the
+    /// holder carries the needle) by one radius.
+    pub shaft_end: Vector3<f64>,
 }
 
 /// One DH step `T * Rz(θ) Tz(d) Tx(a) Rx(α)` with precomputed sines and cosines.
@@ -223,7 +229,7 @@ fn dh_step(t: &Pose, ct: f64, st: f64, d: f64, a: f64, ca: f64, sa: f64) -> Pose
 
 impl ArmKinematics {
     /// Precompute the model of one arm.
-    pub fn new(desc: &ArmDescription, corridor: &Corridor) -> ArmKinematics {
+    pub fn new(desc: &ArmDescription, corridor: &Corridor, jaw_opening: bool) -> ArmKinematics {
         let base = match desc.base_rotation {
             BaseRotation::Yaw(y) => Pose::from_xyz_yaw(desc.base_xyz, y),
             BaseRotation::Quat(q) => Pose::from_xyz_quat(desc.base_xyz, q),
@@ -236,6 +242,8 @@ impl ArmKinematics {
         let mut radii = [0.0; NUM_LINKS];
         radii[..8].copy_from_slice(&desc.capsule_radii);
         radii[Link::JawRight.index()] = desc.capsule_radii[7];
+        let pivot = tool_tip - tool_axis * desc.jaw_length;
+        let shaft_back = radii[Link::Shaft.index()].min(pivot.norm());
         ArmKinematics {
             id: desc.id,
             base,
@@ -246,9 +254,11 @@ impl ArmKinematics {
             jaw_length: desc.jaw_length,
             radii,
             tool_axis,
-            pivot: tool_tip - tool_axis * desc.jaw_length,
+            pivot,
             jaw_dir,
             weights: corridor.joint_weights,
+            jaw_opening,
+            shaft_end: pivot - tool_axis * shaft_back,
         }
     }
 
@@ -304,7 +314,8 @@ impl ArmKinematics {
             f[0].pos, f[1].pos, f[2].pos, f[3].pos, f[4].pos, f[5].pos, f[6].pos,
         ];
         let pivot = f[6].point(&self.pivot);
-        let (sa, ca) = (0.5 * jaw).sin_cos();
+        let half = if self.jaw_opening { 0.5 * jaw } else { 0.0 };
+        let (sa, ca) = half.sin_cos();
         let along = f[6].vector(&self.tool_axis) * (self.jaw_length * ca);
         let side = f[6].vector(&self.jaw_dir) * (self.jaw_length * sa);
         let ends = [
@@ -314,7 +325,7 @@ impl ArmKinematics {
             (o[3], o[4]),
             (o[4], o[5]),
             (o[5], o[6]),
-            (o[6], pivot),
+            (o[6], f[6].point(&self.shaft_end)),
             (pivot, pivot + along + side),
             (pivot, pivot + along - side),
         ];

@@ -94,6 +94,7 @@ pub fn robot_digest(s: &Setup) -> [u8; 32] {
         e.u(*a as u64);
         e.u(*b as u64);
     }
+    e.b(s.jaw_opening);
     e.0.finalize().into()
 }
 

@@ -14,5 +14,7 @@ pub use description::*;
 pub use error::{Error, Result};
 pub use ids::{ArmId, Link, NUM_LINKS};
 pub use robot::Robot;
+pub mod collision;
+pub mod geometry;
 pub mod handoff;
 pub mod needle;

@@ -19,8 +19,8 @@ impl Robot {
         Robot {
             setup: setup.clone(),
             arms: [
-                ArmKinematics::new(&setup.arms[0], &setup.corridor),
-                ArmKinematics::new(&setup.arms[1], &setup.corridor),
+                ArmKinematics::new(&setup.arms[0], &setup.corridor, setup.jaw_opening),
+                ArmKinematics::new(&setup.arms[1], &setup.corridor, setup.jaw_opening),
             ],
         }
     }

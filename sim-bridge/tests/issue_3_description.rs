@@ -165,11 +165,11 @@ fn hash_is_pinned() {
     let f = SceneFile::default_scene().unwrap();
     assert_eq!(
         robot_hash_hex(f.setup("canonical").unwrap()),
-        "ebded202620ad383"
+        "0bfb7af4eae1c4f5"
     );
     assert_eq!(
         robot_hash_hex(f.setup("paper_gazebo").unwrap()),
-        "78c9f8a365c8e6b7"
+        "050af761b412011b"
     );
 }
 
