@@ -1,0 +1,202 @@
+//! One joint's trajectory: a short sequence of constant-jerk segments.
+//!
+//! Every trajectory the generator produces, per joint, is a list of at most
+//! [`MAX_SEGMENTS`] segments of constant jerk (a brake pre-phase of up to two segments, then
+//! the seven phases of the main profile). The start state of every segment is integrated
+//! once, exactly, when the profile is built, so evaluating it costs one short scan plus one
+//! cubic.
+
+/// Segment capacity of one joint's profile: 2 brake segments + 7 phases + 1 spare.
+pub const MAX_SEGMENTS: usize = 10;
+
+/// Position, velocity and acceleration of one joint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Pva {
+    /// Position.
+    pub p: f64,
+    /// Velocity.
+    pub v: f64,
+    /// Acceleration.
+    pub a: f64,
+}
+
+impl Pva {
+    /// The state after `t` seconds of constant jerk `j` from `self` (exact integration).
+    #[inline]
+    pub fn advance(self, j: f64, t: f64) -> Pva {
+        Pva {
+            p: self.p + t * (self.v + t * (0.5 * self.a + t * (j / 6.0))),
+            v: self.v + t * (self.a + t * (0.5 * j)),
+            a: self.a + j * t,
+        }
+    }
+}
+
+/// A joint trajectory made of constant-jerk segments, extended after its end with the
+/// constant final acceleration (as Ruckig does).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Profile {
+    n: usize,
+    /// Cumulative end time of each segment.
+    t_end: [f64; MAX_SEGMENTS],
+    jerk: [f64; MAX_SEGMENTS],
+    /// Start state of each segment.
+    start: [Pva; MAX_SEGMENTS],
+    /// State at the start of the profile.
+    first: Pva,
+    /// State at the end of the last segment (snapped to the target when finished).
+    last: Pva,
+    duration: f64,
+}
+
+impl Default for Profile {
+    fn default() -> Self {
+        Profile::new(Pva::default())
+    }
+}
+
+impl Profile {
+    /// An empty profile that rests in `start` (extended with its acceleration).
+    pub fn new(start: Pva) -> Profile {
+        Profile {
+            n: 0,
+            t_end: [0.0; MAX_SEGMENTS],
+            jerk: [0.0; MAX_SEGMENTS],
+            start: [Pva::default(); MAX_SEGMENTS],
+            first: start,
+            last: start,
+            duration: 0.0,
+        }
+    }
+
+    /// Appends a segment of jerk `j` lasting `t`. Non-positive durations are skipped (tiny
+    /// negative phase times from rounding are treated as zero, never as an error). Returns
+    /// false when the capacity is exhausted (a construction bug, reported by the caller).
+    #[inline]
+    pub fn push(&mut self, j: f64, t: f64) -> bool {
+        if t <= 0.0 || t.is_nan() {
+            return true;
+        }
+        if self.n >= MAX_SEGMENTS {
+            return false;
+        }
+        let i = self.n;
+        self.start[i] = self.last;
+        self.jerk[i] = j;
+        self.duration += t;
+        self.t_end[i] = self.duration;
+        self.last = self.last.advance(j, t);
+        self.n += 1;
+        true
+    }
+
+    /// Replaces the integrated end state by the exact target (the integration error is far
+    /// below the tolerances; snapping makes `Finished` land exactly on the target).
+    pub fn snap_end(&mut self, target: Pva) {
+        self.last = target;
+    }
+
+    /// Total duration of the segments.
+    #[inline]
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Number of segments.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True when the profile has no segments.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The start state.
+    #[inline]
+    pub fn first(&self) -> Pva {
+        self.first
+    }
+
+    /// The end state.
+    #[inline]
+    pub fn last(&self) -> Pva {
+        self.last
+    }
+
+    /// Segment `i` as (start time, duration, jerk, start state).
+    pub fn segment(&self, i: usize) -> Option<(f64, f64, f64, Pva)> {
+        if i >= self.n {
+            return None;
+        }
+        let t0 = if i == 0 { 0.0 } else { self.t_end[i - 1] };
+        Some((t0, self.t_end[i] - t0, self.jerk[i], self.start[i]))
+    }
+
+    /// The jerk applied at time `t` (0 after the end).
+    pub fn jerk_at(&self, t: f64) -> f64 {
+        for i in 0..self.n {
+            if t < self.t_end[i] {
+                return self.jerk[i];
+            }
+        }
+        0.0
+    }
+
+    /// The state at time `t` (clamped to 0 below; after the end, constant acceleration).
+    ///
+    /// # Performance
+    /// A linear scan over at most [`MAX_SEGMENTS`] end times and one cubic: a few ns.
+    #[inline]
+    pub fn at(&self, t: f64) -> Pva {
+        let t = if t > 0.0 { t } else { 0.0 };
+        let mut t0 = 0.0;
+        for i in 0..self.n {
+            let te = self.t_end[i];
+            if t < te {
+                return self.start[i].advance(self.jerk[i], t - t0);
+            }
+            t0 = te;
+        }
+        self.last.advance(0.0, t - self.duration)
+    }
+
+    /// Position extrema over [0, duration]: (min, max). Checks segment ends and the
+    /// interior velocity zeros of every segment.
+    pub fn position_range(&self) -> (f64, f64) {
+        let mut lo = self.first.p.min(self.last.p);
+        let mut hi = self.first.p.max(self.last.p);
+        for i in 0..self.n {
+            let (_, d, j, s) = match self.segment(i) {
+                Some(x) => x,
+                None => break,
+            };
+            // v(t) = v + a t + j t^2 / 2 = 0
+            let mut consider = |t: f64| {
+                if t > 0.0 && t < d {
+                    let p = s.advance(j, t).p;
+                    lo = lo.min(p);
+                    hi = hi.max(p);
+                }
+            };
+            if j == 0.0 {
+                if s.a != 0.0 {
+                    consider(-s.v / s.a);
+                }
+            } else {
+                let disc = s.a * s.a - 2.0 * j * s.v;
+                if disc >= 0.0 {
+                    let r = disc.sqrt();
+                    consider((-s.a + r) / j);
+                    consider((-s.a - r) / j);
+                }
+            }
+            let e = s.advance(j, d).p;
+            lo = lo.min(e);
+            hi = hi.max(e);
+        }
+        (lo, hi)
+    }
+}

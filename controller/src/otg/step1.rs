@@ -1,0 +1,199 @@
+//! Step 1: one joint's set of feasible durations, with its extremal profiles.
+//!
+//! Let f(v3) = pd − P(v3), P the distance of the cruise family with t3 = 0. A cruise
+//! profile with velocity v3 exists iff t3 = f(v3)/v3 >= 0. On each side of v3 = 0 the
+//! parameter set where this holds is a union of intervals bounded by roots of f, by ±vmax
+//! and by 0. Along such an interval the duration G(v3) = T(v3) + t3(v3) is monotone
+//! (faster cruise, shorter duration: the position reached in a fixed time is monotone in
+//! v3 because the whole velocity curve rises pointwise with v3), so each interval contributes
+//! one closed duration interval [G(far end), G(near end)], and the one touching v3 = 0 is
+//! unbounded. Those are the *components*. The gaps between them are the blocked intervals of
+//! the Ruckig paper; here they fall out of the construction instead of being paired up.
+//!
+//! The direct branches add isolated durations (profiles that never reach a = 0).
+//!
+//! The minimum duration is the smallest component start, and every component end is the
+//! duration of an extremal profile (t3 = 0 or |v3| = vmax), as in Ruckig's step 1.
+
+use super::family::{Direct, Dof};
+use super::roots::{Roots, find_roots};
+
+/// Capacity of one joint's component list.
+pub const MAX_COMPONENTS: usize = 16;
+
+/// How a component realizes a duration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// Cruise family on the parameter interval [v_lo, v_hi] (one sign).
+    Cruise {
+        /// Parameter interval, lower end.
+        v_lo: f64,
+        /// Parameter interval, upper end.
+        v_hi: f64,
+    },
+    /// Cruise at v3 = 0 (the distance matches with t3 = 0 at zero velocity): any duration.
+    Wait,
+    /// One direct-branch profile (an isolated duration).
+    Direct(Direct),
+}
+
+/// A closed interval of feasible durations and how to realize it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Component {
+    /// Shortest duration.
+    pub t_lo: f64,
+    /// Longest duration (infinite when unbounded).
+    pub t_hi: f64,
+    /// How.
+    pub kind: Kind,
+}
+
+/// The feasible durations of one joint (relative to the end of its brake pre-phase).
+#[derive(Clone, Copy, Debug)]
+pub struct Feasible {
+    /// Components.
+    pub comps: [Component; MAX_COMPONENTS],
+    /// How many are valid.
+    pub n: usize,
+    /// The minimum duration.
+    pub t_min: f64,
+}
+
+impl Feasible {
+    fn push(&mut self, c: Component) {
+        if self.n < MAX_COMPONENTS && c.t_lo.is_finite() {
+            self.comps[self.n] = c;
+            self.n += 1;
+            if c.t_lo < self.t_min {
+                self.t_min = c.t_lo;
+            }
+        }
+    }
+
+    /// The first component containing `t` within `eps`, if any.
+    pub fn find(&self, t: f64, eps: f64) -> Option<&Component> {
+        // Prefer a component that contains t strictly, then one within eps.
+        let inside = self.comps[..self.n]
+            .iter()
+            .find(|c| t >= c.t_lo && t <= c.t_hi);
+        inside.or_else(|| {
+            self.comps[..self.n]
+                .iter()
+                .find(|c| t >= c.t_lo - eps && t <= c.t_hi + eps)
+        })
+    }
+}
+
+/// Position tolerance of a root: relative to the scale of the move.
+#[inline]
+pub fn pos_tol(d: &Dof) -> f64 {
+    // Relative to the move itself (tiny moves need tiny absolute tolerances), and to the
+    // rounding of the absolute position.
+    4e-16 * (d.pd.abs() + d.start.p.abs()) + 1e-300
+}
+
+/// Tolerance for touching (double) roots: an extremum of the distance that reaches the
+/// target within this is a root (targets exactly on the edge of the feasible set).
+#[inline]
+pub fn touch_tol(d: &Dof) -> f64 {
+    1e-10 * d.pd.abs() + 1e-14 * (1.0 + d.start.p.abs())
+}
+
+/// Step 1 for one joint.
+pub fn feasible(d: &Dof) -> Feasible {
+    let mut out = Feasible {
+        comps: [Component {
+            t_lo: 0.0,
+            t_hi: 0.0,
+            kind: Kind::Wait,
+        }; MAX_COMPONENTS],
+        n: 0,
+        t_min: f64::INFINITY,
+    };
+    let tol = pos_tol(d);
+    let touch = touch_tol(d);
+    let vmax = d.vmax;
+    let mut f = |v: f64| d.pd - d.cruise(v).0;
+
+    // Roots of f on [−vmax, vmax], piecewise between the cusps s0 and s1.
+    let mut br = [-vmax, d.s0.min(d.s1), d.s0.max(d.s1), vmax];
+    br[1] = br[1].clamp(-vmax, vmax);
+    br[2] = br[2].clamp(-vmax, vmax);
+    let mut roots = Roots::default();
+    for k in 0..3 {
+        if br[k + 1] > br[k] {
+            find_roots(&mut f, br[k], br[k + 1], tol, touch, &mut roots);
+        }
+    }
+    roots.push(-vmax);
+    roots.push(vmax);
+    roots.push(0.0);
+    roots.sort();
+
+    let g = |v: f64| {
+        let (p, t) = d.cruise(v);
+        if v == 0.0 {
+            return f64::INFINITY;
+        }
+        let t3 = (d.pd - p) / v;
+        t + if t3 > 0.0 { t3 } else { 0.0 }
+    };
+    let xs = roots.as_slice();
+    for w in xs.windows(2) {
+        let (l, h) = (w[0], w[1]);
+        if h <= l || (l < 0.0 && h > 0.0) {
+            continue;
+        }
+        let mid = 0.5 * (l + h);
+        let fm = f(mid);
+        if mid > 0.0 && fm >= 0.0 {
+            out.push(Component {
+                t_lo: g(h),
+                t_hi: g(l),
+                kind: Kind::Cruise { v_lo: l, v_hi: h },
+            });
+        } else if mid < 0.0 && fm <= 0.0 {
+            out.push(Component {
+                t_lo: g(l),
+                t_hi: g(h),
+                kind: Kind::Cruise { v_lo: l, v_hi: h },
+            });
+        }
+    }
+    let (p0, t0) = d.cruise(0.0);
+    if (d.pd - p0).abs() <= touch {
+        out.push(Component {
+            t_lo: t0,
+            t_hi: f64::INFINITY,
+            kind: Kind::Wait,
+        });
+    }
+
+    // Direct branches in both directions.
+    for sigma in [1.0, -1.0] {
+        for nf in [true, false] {
+            let Some((lo, hi)) = d.direct_range(sigma, nf) else {
+                continue;
+            };
+            let mut fd = |x: f64| match d.direct_eval(Direct { sigma, nf, x }) {
+                Some((p, _)) => d.pd - p,
+                None => f64::NAN,
+            };
+            let mut r = Roots::default();
+            find_roots(&mut fd, lo, hi, tol, touch, &mut r);
+            for &x in r.as_slice() {
+                let dir = Direct { sigma, nf, x };
+                if let Some((p, t)) = d.direct_eval(dir)
+                    && (d.pd - p).abs() <= touch
+                {
+                    out.push(Component {
+                        t_lo: t,
+                        t_hi: t,
+                        kind: Kind::Direct(dir),
+                    });
+                }
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,98 @@
+//! The time-optimal velocity transfer: from (v, a) to (v_t, 0) under |a| <= A, |j| <= J.
+//!
+//! In the (v, a) plane a constant-jerk arc is the parabola v = c ± a²/(2J). From (v0, a0),
+//! jerking the acceleration to zero at once ends at the *stop velocity*
+//! `s = v0 + a0·|a0|/(2J)`. Any other velocity is reached time-optimally by one bang-coast-bang
+//! of jerk (σJ, 0, −σJ) with σ = sign(v_t − s): the peak acceleration a_p solves
+//! a_p² = J·|v_t − s| + max(σ·a0, 0)², and saturates at A with a coast of
+//! (a_p² − A²)/(J·A). The formulas are written relative to `s`, so a target exactly on the
+//! boundary (the 1 kHz re-plan case) is a normal, exact case: a zero-length first phase.
+//!
+//! The arrival transfer (v_t, 0) -> (v_f, a_f) is the same problem in reversed time: run the
+//! transfer from (v_f, −a_f) to v_t and play its phases backwards with unchanged jerk signs.
+
+/// The three phases (jerk σJ for `t[0]`, 0 for `t[1]`, −σJ for `t[2]`) of one transfer, with
+/// the distance it covers and its duration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Transfer {
+    /// Jerk of the first phase (σJ); the third phase has −σJ.
+    pub j: f64,
+    /// Phase durations.
+    pub t: [f64; 3],
+    /// Distance covered.
+    pub dist: f64,
+    /// Duration.
+    pub dur: f64,
+}
+
+/// The stop velocity: where (v, a) ends when jerking a to zero at once.
+#[inline]
+pub fn stop_velocity(v: f64, a: f64, jmax: f64) -> f64 {
+    v + a * a.abs() / (2.0 * jmax)
+}
+
+/// The time-optimal transfer from (v0, a0) to (vt, 0). Requires |a0| <= amax (up to
+/// rounding, which is clamped).
+#[inline]
+pub fn transfer(v0: f64, a0: f64, vt: f64, jmax: f64, amax: f64) -> Transfer {
+    let s = stop_velocity(v0, a0, jmax);
+    let du = vt - s;
+    let sigma = if du >= 0.0 { 1.0 } else { -1.0 };
+    let u = du.abs();
+    let a1 = sigma * a0; // the start acceleration in the mirrored (upward) frame
+    let ap0 = if a1 > 0.0 { a1 } else { 0.0 };
+    let ap2 = jmax * u + ap0 * ap0;
+    let (ta, tc, tb, ap) = if ap2 <= amax * amax {
+        let ap = ap2.sqrt();
+        (((ap - a1) / jmax).max(0.0), 0.0, ap / jmax, ap)
+    } else {
+        (
+            ((amax - a1) / jmax).max(0.0),
+            ((ap2 - amax * amax) / (jmax * amax)).max(0.0),
+            amax / jmax,
+            amax,
+        )
+    };
+    let _ = ap;
+    let j = sigma * jmax;
+    // Exact integration of the three phases (distance from 0).
+    let (mut p, mut v, mut a) = (0.0, v0, a0);
+    for (jj, tt) in [(j, ta), (0.0, tc), (-j, tb)] {
+        p += tt * (v + tt * (0.5 * a + tt * (jj / 6.0)));
+        v += tt * (a + tt * (0.5 * jj));
+        a += jj * tt;
+    }
+    Transfer {
+        j,
+        t: [ta, tc, tb],
+        dist: p,
+        dur: ta + tc + tb,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reaches_target_velocity() {
+        for &(v0, a0, vt) in &[
+            (0.0, 0.0, 1.0),
+            (0.5, 0.3, -0.2),
+            (0.5, -0.3, 0.9),
+            (-1.0, 0.9, -1.0),
+            (0.2, 0.0, 0.2),
+        ] {
+            let (jm, am) = (3.0, 1.0);
+            let tr = transfer(v0, a0, vt, jm, am);
+            let (mut v, mut a) = (v0, a0);
+            for (jj, tt) in [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])] {
+                v += tt * (a + tt * (0.5 * jj));
+                a += jj * tt;
+                assert!(a.abs() <= am + 1e-12);
+            }
+            assert!((v - vt).abs() < 1e-12, "{v0} {a0} {vt}: {v}");
+            assert!(a.abs() < 1e-12);
+        }
+    }
+}
