@@ -21,10 +21,23 @@ fn too_small_shm_is_refused_with_a_clear_error() {
         .args(["-m", "sh", "-c", &script])
         .env("RUST_BACKTRACE", "0")
         .output()
-        .expect("unshare must be installed (util-linux); run as root or set DAVINCI_SKIP_PRIVILEGED=1");
+        .expect(
+            "unshare must be installed (util-linux); run as root or set DAVINCI_SKIP_PRIVILEGED=1",
+        );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!stderr.contains("Operation not permitted"), "needs root for unshare -m: {stderr}");
+    assert!(
+        !stderr.contains("Operation not permitted"),
+        "needs root for unshare -m: {stderr}"
+    );
     // A signal death (SIGBUS) has no exit code.
-    assert_eq!(out.status.code(), Some(1), "expected a clean refusal, got {:?}: {stderr}", out.status);
-    assert!(stderr.contains("/dev/shm has") && stderr.contains("needed for"), "unclear error: {stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "expected a clean refusal, got {:?}: {stderr}",
+        out.status
+    );
+    assert!(
+        stderr.contains("/dev/shm has") && stderr.contains("needed for"),
+        "unclear error: {stderr}"
+    );
 }
