@@ -1,1 +1,34 @@
-fn main() {}
+//! `sim-bridge`: offline queries of the world model (FK, IK, collision check) as JSON.
+//!
+//! Subcommands live in `src/cli/`, one file each; later ones (`record`, `plot`, `replay`,
+//! `urdf`) are added to the [`cli::Command`] enum the same way.
+
+mod cli;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let args = cli::Cli::parse();
+    let json = args.command.common().json;
+    match cli::run(args) {
+        Ok(value) => {
+            cli::print(&value, json);
+            // A query that ran but failed (e.g. IK unreachable) says so in its exit code.
+            if value.get("ok") == Some(&serde_json::Value::Bool(false)) {
+                std::process::ExitCode::from(1)
+            } else {
+                std::process::ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if json {
+                println!(
+                    "{}",
+                    serde_json::json!({ "ok": false, "error": format!("{e:#}") })
+                );
+            }
+            std::process::ExitCode::from(2)
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! Collision: distance primitives vs analytic values and sampling, the full check vs a
 //! brute-force reference, scenarios, allowed contacts, reports and the corridor bound.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};

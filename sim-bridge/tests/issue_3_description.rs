@@ -1,5 +1,5 @@
 //! Scene-file loading, validation errors that name the key, and the pinned robot hash.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
 use sim_bridge::hash::{robot_hash, robot_hash_hex};
 use sim_bridge::scene::ScenarioGoal;
@@ -49,7 +49,7 @@ fn default_scene_has_the_names_and_numbers() {
     let c = f.setup("canonical").unwrap();
     assert_eq!(
         c.arm(ArmId::Gripper).base_rotation,
-        BaseRotation::Yaw(1.0471976)
+        BaseRotation::Yaw("1.0471976".parse::<f64>().unwrap())
     );
     assert_eq!(c.needle.held_by, ArmId::Needle);
     assert_eq!(c.handoff.pos_tol, 0.002);
@@ -189,7 +189,8 @@ fn hash_covers_the_setup_only() {
         ("delta = 0.002\n", "delta = 0.0020000000000000009\n"),
         ("hold = 0.30 ", "hold = 0.31 "),
         ("check_orientation = true", "check_orientation = false"),
-        ("[\"wrist\", \"shaft\"], ", ""),
+        (", [\"wrist\", \"shaft\"]", ""),
+        ("jaw_opening = true", "jaw_opening = false"),
     ] {
         let src = DEFAULT_SCENE_TOML.replacen(from, to, 1);
         assert_ne!(src, DEFAULT_SCENE_TOML, "{from}");

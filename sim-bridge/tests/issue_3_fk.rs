@@ -1,5 +1,5 @@
 //! FK: DESIGN.md regression points and agreement with a plain 4x4 DH product.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
 use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -145,8 +145,14 @@ fn capsule_chain_connects_frames_and_jaws_open() {
         assert_eq!(g.capsules[i].a, fr.frames[i].pos);
         assert_eq!(g.capsules[i].b, fr.frames[i + 1].pos);
     }
-    let pivot = g.capsules[6].b;
-    assert!((pivot - (fr.tool.pos - fr.tool.rot.column(2) * -0.010)).norm() < 1e-12);
+    // The jaw pivot is 10 mm above the tip along the tool axis (-z6); the shaft capsule
+    // starts at o6 and ends one shaft radius (4 mm) short of the pivot.
+    let pivot = g.capsules[7].a;
+    assert_eq!(g.capsules[8].a, pivot);
+    let z6 = fr.tool.rot.column(2).into_owned();
+    assert!((pivot - (fr.tool.pos + z6 * 0.010)).norm() < 1e-12);
+    assert_eq!(g.capsules[6].a, fr.frames[6].pos);
+    assert!((g.capsules[6].b - (pivot + z6 * 0.004)).norm() < 1e-12);
     // Jaw halves: length jaw_length, opened by jaw/2 each side, symmetric about the axis.
     let (l, r_) = (g.capsules[7], g.capsules[8]);
     assert!(((l.b - l.a).norm() - 0.010).abs() < 1e-12);

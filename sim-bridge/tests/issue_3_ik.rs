@@ -1,5 +1,5 @@
 //! IK: closed-form round trip on every branch, numerical IK, typed errors, scenario goals.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
