@@ -41,9 +41,21 @@
 //!   tolerances); [`needle::NeedleModel::transfer`] moves the needle to the receiver.
 //! - The `sim-bridge` binary: `fk`, `ik`, `check`, each printing JSON (`--json`: one line).
 //!
-//! # Measured (this machine, `cargo bench -p sim-bridge`, criterion, release)
-//! See `docs/sim-bridge.md` for the commands; figures are filled in there and here:
-//! FIGURES
+//! # Measured (this machine, `cargo bench -p sim-bridge --bench kinematics`, criterion)
+//! Median times, 2 shared cores, other builds running:
+//!
+//! | call | time |
+//! |---|---|
+//! | `frames` (FK of one arm, 7 frames + tool) | 51 ns |
+//! | `geometry` (FK + 9 capsules + box) | 123 ns |
+//! | `is_valid`, two arms + needle + 5 spheres, a valid state at the grasp (no early exit) | 0.88 µs |
+//! | `is_valid`, same scene, 64 states along start → grasp (some collide, early exit) | 0.61 µs |
+//! | `check` (full report, exact least clearance), same 64 states | 0.91 µs |
+//! | `ik_tool_down` (4 branches, nearest within limits) | 1.2 µs |
+//! | `ik_position` (damped least squares, from the scenario start) | 2.6 µs |
+//!
+//! The counting-allocator test (`tests/issue_3_no_alloc.rs`) shows that none of these
+//! allocate.
 // Joint loops index several parallel `[f64; 5]` arrays (q, limits, weights) by joint number,
 // as the formulas do; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
