@@ -73,6 +73,12 @@ impl ArmId {
     }
 }
 
+impl core::fmt::Display for ArmId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A non-empty set of arms: bit `i` is the arm with tag `i`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ArmMask(u8);

@@ -2,67 +2,9 @@
 
 use core::fmt;
 
-/// The two arms. The discriminants are the wire tags of shm-types (`u8`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[repr(u8)]
-pub enum ArmId {
-    /// Holds the needle at start (`needle_arm`).
-    Needle = 0,
-    /// Receives the needle (`gripper_arm`).
-    Gripper = 1,
-}
-
-impl ArmId {
-    /// Both arms in wire-tag order.
-    pub const ALL: [ArmId; 2] = [ArmId::Needle, ArmId::Gripper];
-
-    /// Index into per-arm arrays (= wire tag).
-    #[inline]
-    pub const fn index(self) -> usize {
-        self as usize
-    }
-
-    /// The name used in scene files, the CLI and reports.
-    pub const fn name(self) -> &'static str {
-        match self {
-            ArmId::Needle => "needle_arm",
-            ArmId::Gripper => "gripper_arm",
-        }
-    }
-
-    /// The other arm.
-    #[inline]
-    pub const fn other(self) -> ArmId {
-        match self {
-            ArmId::Needle => ArmId::Gripper,
-            ArmId::Gripper => ArmId::Needle,
-        }
-    }
-
-    /// Parse a scene-file name.
-    pub fn from_name(name: &str) -> Option<ArmId> {
-        match name {
-            "needle_arm" => Some(ArmId::Needle),
-            "gripper_arm" => Some(ArmId::Gripper),
-            _ => None,
-        }
-    }
-
-    /// From a wire tag.
-    pub const fn from_tag(tag: u8) -> Option<ArmId> {
-        match tag {
-            0 => Some(ArmId::Needle),
-            1 => Some(ArmId::Gripper),
-            _ => None,
-        }
-    }
-}
-
-impl fmt::Display for ArmId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+/// The two arms: the wire contract's ids (discriminants = wire tags), shared so that the
+/// world model and the messages never disagree.
+pub use shm_types::ArmId;
 
 /// Number of capsules per arm (see [`Link`]).
 pub const NUM_LINKS: usize = 9;

@@ -72,6 +72,7 @@ pub mod ik;
 mod keypath;
 pub mod metric;
 pub mod needle;
+pub mod plant;
 pub mod robot;
 pub mod scene;
 

@@ -107,7 +107,11 @@ pub struct KinematicPlantConfig {
 
 impl Default for KinematicPlantConfig {
     fn default() -> Self {
-        Self { lag_s: 0.0, noise_std: [0.0; 5], noise_seed: 0 }
+        Self {
+            lag_s: 0.0,
+            noise_std: [0.0; 5],
+            noise_seed: 0,
+        }
     }
 }
 
@@ -147,7 +151,10 @@ impl KinematicPlant {
             needle,
             config,
             rng: ChaCha8Rng::seed_from_u64(config.noise_seed),
-            truth: JointState { p: start, ..Default::default() },
+            truth: JointState {
+                p: start,
+                ..Default::default()
+            },
             offset: [[0.0; 5]; 2],
             stuck: [[false; 5]; 2],
             holder: Holder::Arm(holder),
@@ -177,7 +184,10 @@ impl KinematicPlant {
                 }
             }
             PlantFault::NeedleSlip { offset } => {
-                let shift = Pose { rot: nalgebra::Matrix3::identity(), pos: Vector3::from(offset) };
+                let shift = Pose {
+                    rot: nalgebra::Matrix3::identity(),
+                    pos: Vector3::from(offset),
+                };
                 self.placement.tool_from_needle = shift.mul(&self.placement.tool_from_needle);
             }
         }
@@ -267,7 +277,11 @@ impl Plant for KinematicPlant {
         for arm in 0..2 {
             for j in 0..5 {
                 let std = self.config.noise_std[j];
-                let noise = if std > 0.0 { std * self.gaussian() } else { 0.0 };
+                let noise = if std > 0.0 {
+                    std * self.gaussian()
+                } else {
+                    0.0
+                };
                 m.p[arm][j] += self.offset[arm][j] + noise;
             }
         }
@@ -278,7 +292,11 @@ impl Plant for KinematicPlant {
         let prev = self.truth;
         let lagged = self.config.lag_s > 0.0 && dt > 0.0;
         // Exact discretization of x' = (u − x)/τ over one tick with u held.
-        let alpha = if lagged { 1.0 - (-dt / self.config.lag_s).exp() } else { 1.0 };
+        let alpha = if lagged {
+            1.0 - (-dt / self.config.lag_s).exp()
+        } else {
+            1.0
+        };
         for arm in 0..2 {
             for j in 0..5 {
                 if self.stuck[arm][j] {
