@@ -1,6 +1,16 @@
 //! The 1 kHz controller of the da Vinci motion stack.
+//!
+//! - [`otg`]: the jerk-limited online trajectory generator (state-to-state, waypoint
+//!   sequences within a corridor, braking along the path).
+
+pub mod accept;
+pub mod client;
+pub mod error;
 pub mod machine;
+pub mod otg;
 pub mod rt;
+pub mod supervisor;
+pub mod telemetry;
 pub mod ticker;
 pub mod timing;
 pub mod watchdog;

@@ -71,6 +71,7 @@ pub mod ids;
 pub mod ik;
 mod keypath;
 pub mod metric;
+pub mod motion_check;
 pub mod needle;
 pub mod plant;
 pub mod robot;

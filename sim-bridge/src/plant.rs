@@ -170,6 +170,14 @@ impl KinematicPlant {
         *self = Self::new(&self.robot, start, holder, self.config);
     }
 
+    /// Puts the needle in its holder's jaw at `placement` (its holder becomes the holder).
+    pub fn set_placement(&mut self, placement: NeedlePlacement) {
+        self.placement = placement;
+        self.holder = Holder::Arm(placement.holder);
+        self.incoming = None;
+        self.dropped = None;
+    }
+
     /// Injects a fault.
     pub fn inject(&mut self, fault: PlantFault) {
         match fault {

@@ -1,0 +1,306 @@
+//! Accepting a path: every check a `Path` must pass before the arms move along it.
+//!
+//! In order: the wire validation (with the robot's joint limits), the robot hash, the
+//! controller run id (a stale path kept in iceoryx2's history from before a restart is
+//! refused), the state machine (idle or holding at rest), the start (equal to the current
+//! setpoint) and the continuity of the steps, and a second collision check of the whole
+//! corridor with the same world model the planner used.
+
+use core::fmt::Write;
+
+use shm_types::{
+    ArmMask, JOINTS_PER_ARM, Path, RobotLimits, ShmError, Text, ValidPath, ValidStep, validate_path,
+};
+use sim_bridge::ArmId;
+use sim_bridge::collision::World;
+use sim_bridge::metric::cartesian_bound;
+use sim_bridge::motion_check::{ContactRule, MotionChecker};
+use sim_bridge::needle::NeedlePlacement;
+use sim_bridge::plant::Joints2;
+
+use crate::machine::Refusal;
+
+/// How far a path's start may lie from the current setpoint (rad or m, per joint).
+pub const START_TOLERANCE: f64 = 1e-6;
+/// Joint-space resolution of the corridor check, in the weighted metric. States between two
+/// samples are covered by inflating with the Cartesian bound of `delta + resolution / 2`.
+pub const CORRIDOR_RESOLUTION: f64 = 0.01;
+
+/// Why a path was refused. `code()` goes into `Event::reason`, the detail into `Event::detail`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Rejection {
+    /// The wire validation failed.
+    Invalid(ShmError),
+    /// The path was planned for another robot description.
+    HashMismatch {
+        /// The path's hash.
+        got: u64,
+        /// Ours.
+        want: u64,
+    },
+    /// The path was planned for another controller run.
+    ForeignRun {
+        /// The path's controller run id.
+        got: u64,
+        /// Ours.
+        want: u64,
+    },
+    /// The state machine does not take a path now.
+    Busy(Refusal),
+    /// A path is already being prepared.
+    Pending,
+    /// The path does not start where the arms are, or its steps do not join.
+    StartMismatch {
+        /// The step.
+        step: usize,
+        /// The arm.
+        arm: ArmId,
+        /// The joint.
+        joint: usize,
+        /// The path's value.
+        got: f64,
+        /// The arm's value there.
+        want: f64,
+    },
+    /// The corridor collides.
+    Collision {
+        /// The step.
+        step: usize,
+        /// The pair, e.g. `gripper_arm.shaft hits sphere s1 (-1.20 mm)`.
+        pair: String,
+    },
+    /// The trajectory generator refused the path.
+    Trajectory {
+        /// The step.
+        step: usize,
+        /// The generator's message.
+        reason: String,
+    },
+}
+
+impl Rejection {
+    /// A stable code for `Event::reason`: 100 + the wire error's code for validation,
+    /// 200.. for the controller's own reasons.
+    pub fn code(&self) -> u32 {
+        match self {
+            Self::Invalid(e) => 100 + e.code(),
+            Self::HashMismatch { .. } => 200,
+            Self::ForeignRun { .. } => 201,
+            Self::Busy(_) => 202,
+            Self::Pending => 203,
+            Self::StartMismatch { .. } => 204,
+            Self::Collision { .. } => 205,
+            Self::Trajectory { .. } => 206,
+        }
+    }
+
+    /// The short name of the reason, as events and logs say it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Invalid(_) => "Invalid",
+            Self::HashMismatch { .. } => "HashMismatch",
+            Self::ForeignRun { .. } => "ForeignRun",
+            Self::Busy(_) => "Busy",
+            Self::Pending => "Pending",
+            Self::StartMismatch { .. } => "StartMismatch",
+            Self::Collision { .. } => "Collision",
+            Self::Trajectory { .. } => "Trajectory",
+        }
+    }
+
+    /// Writes `"<Name>: <detail>"` into a wire text, truncated. Allocation-free.
+    pub fn write_detail(&self, out: &mut Text<96>) {
+        let _ = write!(out, "{}: ", self.name());
+        let _ = match self {
+            Self::Invalid(e) => write!(out, "{e}"),
+            Self::HashMismatch { got, want } => {
+                write!(out, "robot hash {got:016x}, ours {want:016x}")
+            }
+            Self::ForeignRun { got, want } => {
+                write!(out, "planned for run {got:016x}, this is {want:016x}")
+            }
+            Self::Busy(r) => write!(out, "{r}"),
+            Self::Pending => write!(out, "another path is being prepared"),
+            Self::StartMismatch {
+                step,
+                arm,
+                joint,
+                got,
+                want,
+            } => {
+                write!(
+                    out,
+                    "step {step} {arm}[{joint}] starts at {got:.6}, arm is at {want:.6}"
+                )
+            }
+            Self::Collision { step, pair } => write!(out, "step {step}: {pair}"),
+            Self::Trajectory { step, reason } => write!(out, "step {step}: {reason}"),
+        };
+    }
+}
+
+/// What the checks compare against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AcceptContext {
+    /// Our robot-description hash.
+    pub robot_hash: u64,
+    /// Our run id.
+    pub run_id: u64,
+    /// The robot's joint limits.
+    pub limits: RobotLimits,
+}
+
+/// The wire validation, the hash and the run id: the checks that need no state.
+pub fn check_identity<'a>(path: &'a Path, ctx: &AcceptContext) -> Result<ValidPath<'a>, Rejection> {
+    let vp = validate_path(path, Some(&ctx.limits)).map_err(Rejection::Invalid)?;
+    if path.robot_hash != ctx.robot_hash {
+        return Err(Rejection::HashMismatch {
+            got: path.robot_hash,
+            want: ctx.robot_hash,
+        });
+    }
+    if path.controller_run_id != ctx.run_id {
+        return Err(Rejection::ForeignRun {
+            got: path.controller_run_id,
+            want: ctx.run_id,
+        });
+    }
+    Ok(vp)
+}
+
+/// Writes a move step's composite waypoint into both arms' joints.
+pub fn scatter(arms: ArmMask, w: &[f64], q: &mut Joints2) {
+    for (k, arm) in arms.arms().enumerate() {
+        q[arm.index()].copy_from_slice(&w[k * JOINTS_PER_ARM..(k + 1) * JOINTS_PER_ARM]);
+    }
+}
+
+/// The path must start at `setpoint`, and every move step must start where the steps
+/// before it leave the arms.
+pub fn check_continuity(vp: &ValidPath<'_>, setpoint: &Joints2) -> Result<(), Rejection> {
+    let mut q = *setpoint;
+    for (si, step) in vp.steps().enumerate() {
+        match step {
+            ValidStep::Move { arms, count, .. } => {
+                let Some(w0) = vp.waypoint(&step, 0) else {
+                    continue;
+                };
+                for (k, arm) in arms.arms().enumerate() {
+                    for j in 0..JOINTS_PER_ARM {
+                        let got = w0[k * JOINTS_PER_ARM + j];
+                        let want = q[arm.index()][j];
+                        if (got - want).abs() > START_TOLERANCE {
+                            return Err(Rejection::StartMismatch {
+                                step: si,
+                                arm,
+                                joint: j,
+                                got,
+                                want,
+                            });
+                        }
+                    }
+                }
+                if let Some(last) = vp.waypoint(&step, count - 1) {
+                    scatter(arms, last, &mut q);
+                }
+            }
+            ValidStep::Jaw { arm, target, .. } => q[arm.index()][shm_types::JAW] = target,
+        }
+    }
+    Ok(())
+}
+
+/// The rule of a validated step.
+pub fn contact_rule(step: &ValidStep) -> ContactRule {
+    let c = match step {
+        ValidStep::Move { contacts, .. } | ValidStep::Jaw { contacts, .. } => contacts,
+    };
+    ContactRule {
+        receiver_jaw_needle: c.receiver_jaw_needle,
+        holder_jaw_needle: c.holder_jaw_needle,
+    }
+}
+
+fn weighted(weights: &[f64; 5], a: &Joints2, b: &Joints2) -> f64 {
+    let mut s = 0.0;
+    for arm in 0..2 {
+        for j in 0..5 {
+            let d = weights[j] * (a[arm][j] - b[arm][j]);
+            s += d * d;
+        }
+    }
+    s.sqrt()
+}
+
+/// Checks the corridor of every step: each straight joint segment sampled at
+/// [`CORRIDOR_RESOLUTION`], the moving arms inflated by the Cartesian bound of
+/// `delta + resolution / 2`, the needle following the jaws.
+///
+/// # Returns
+/// The number of states checked.
+pub fn check_corridor(
+    vp: &ValidPath<'_>,
+    world: &World,
+    setpoint: &Joints2,
+    placement: NeedlePlacement,
+) -> Result<usize, Rejection> {
+    let setup = &world.robot.setup;
+    let weights = setup.corridor.joint_weights;
+    let res = CORRIDOR_RESOLUTION;
+    let bound = |arm: ArmId| cartesian_bound(setup, arm, setup.corridor.delta + 0.5 * res);
+    let mut checker = MotionChecker::new(world, *setpoint, placement.holder, placement);
+    let mut q = *setpoint;
+    let collide = |si: usize, c: sim_bridge::motion_check::MotionCollision| Rejection::Collision {
+        step: si,
+        pair: c.description,
+    };
+    if let Some(c) = checker.step(&q, ContactRule::default(), [0.0; 2]) {
+        return Err(collide(0, c));
+    }
+    for (si, step) in vp.steps().enumerate() {
+        let rule = contact_rule(&step);
+        let mut target = q;
+        let mut inflate = [0.0; 2];
+        let segments: usize = match step {
+            ValidStep::Move { arms, count, .. } => {
+                for arm in arms.arms() {
+                    inflate[arm.index()] = bound(arm);
+                }
+                count - 1
+            }
+            ValidStep::Jaw { arm, .. } => {
+                inflate[arm.index()] = bound(arm);
+                1
+            }
+        };
+        for seg in 0..segments {
+            let from = q;
+            match step {
+                ValidStep::Move { arms, .. } => {
+                    if let Some(w) = vp.waypoint(&step, seg + 1) {
+                        scatter(arms, w, &mut target);
+                    }
+                }
+                ValidStep::Jaw {
+                    arm, target: jaw, ..
+                } => target[arm.index()][shm_types::JAW] = jaw,
+            }
+            let to = target;
+            let n = ((weighted(&weights, &from, &to) / res).ceil() as usize).max(1);
+            for k in 1..=n {
+                let s = k as f64 / n as f64;
+                let mut x = from;
+                for arm in 0..2 {
+                    for j in 0..5 {
+                        x[arm][j] = from[arm][j] + s * (to[arm][j] - from[arm][j]);
+                    }
+                }
+                if let Some(c) = checker.step(&x, rule, inflate) {
+                    return Err(collide(si, c));
+                }
+            }
+            q = to;
+        }
+    }
+    Ok(checker.checked())
+}
