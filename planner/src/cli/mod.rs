@@ -1,0 +1,3 @@
+//! One module per subcommand.
+pub mod bench;
+pub mod bench_suite;
