@@ -4,7 +4,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::check::{self, wire_enum};
 use crate::error::{Result, ShmError};
-use crate::field::Field;
+use crate::field::{Field, Text};
 use crate::header::Header;
 use crate::ids::{ArmId, ArmMask, JAW, JOINTS_PER_ARM, MAX_COMPOSITE, RobotLimits};
 use crate::msg::{Qos, message};
@@ -60,7 +60,7 @@ pub struct Step {
 /// included: 5 values for one arm, 10 for both. Entries past that length are ignored.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("davinci.Path.v1")]
+#[type_name("davinci.Path.v2")]
 pub struct Path {
     /// Sender header.
     pub header: Header,
@@ -74,6 +74,9 @@ pub struct Path {
     pub planned_from_tick: u64,
     /// The robot-description hash the planner used.
     pub robot_hash: u64,
+    /// The scenario whose obstacles the path was planned among; the controller checks the
+    /// corridor in the same world.
+    pub scenario: Text<32>,
     /// Number of steps in use.
     pub n_steps: u32,
     /// Number of waypoints in use.
@@ -174,6 +177,11 @@ impl<'a> ValidPath<'a> {
     pub fn raw(&self) -> &'a Path {
         self.path
     }
+
+    /// The scenario the path was planned in.
+    pub fn scenario(&self) -> &'a str {
+        self.path.scenario.display()
+    }
 }
 
 fn contacts(field: Field, bits: u32) -> Result<Contacts> {
@@ -204,6 +212,13 @@ pub fn validate_path<'a>(m: &'a Path, limits: Option<&RobotLimits>) -> Result<Va
         });
     }
     let n_waypoints = check::length(Field::new("n_waypoints"), m.n_waypoints, MAX_WAYPOINTS)?;
+    let scenario = check::text(Field::new("scenario"), &m.scenario)?;
+    if scenario.is_empty() {
+        return Err(ShmError::Invalid {
+            field: Field::new("scenario"),
+            reason: "is empty",
+        });
+    }
     let mut steps = [None; MAX_STEPS];
     let mut next_free = 0usize;
     for (si, s) in m.steps[..n_steps].iter().enumerate() {

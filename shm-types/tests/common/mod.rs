@@ -30,6 +30,7 @@ pub fn path() -> Path {
     p.controller_run_id = 3;
     p.planned_from_tick = 4;
     p.robot_hash = 5;
+    p.scenario = Text::from_str_truncated("free_handoff");
     p.n_steps = 2;
     p.n_waypoints = 3;
     p.steps[0] = Step {

@@ -38,6 +38,7 @@ fn main() -> anyhow::Result<()> {
         path.publish_with(|p| {
             p.path_id = round + 1;
             p.n_steps = 1;
+            p.scenario = Text::from_str_truncated("free_handoff");
             p.n_waypoints = 2;
             p.steps[0] = Step {
                 kind: StepKind::Move.tag(),
