@@ -378,13 +378,13 @@ impl BenchSpace {
         for (k, ok) in o.iter_mut().enumerate().take(n) {
             *ok = self.arms[k].origins(self.arm_q(k, q));
         }
-        for k in 0..n {
+        for (k, ok) in o.iter().enumerate().take(n) {
             let r = self.arms[k].radius;
             for (c, rs) in &self.spheres {
                 let t = r + rs;
                 let t2 = t * t;
                 for s in 0..6 {
-                    if point_segment_dist2(c, &o[k][s], &o[k][s + 1]) < t2 {
+                    if point_segment_dist2(c, &ok[s], &ok[s + 1]) < t2 {
                         return false;
                     }
                 }
@@ -515,11 +515,8 @@ mod tests {
         ] {
             let o = arm.origins(&q);
             let f = kin.frames(&[q[0], q[1], q[2], q[3], 0.0]);
-            for k in 0..7 {
-                assert!(
-                    (o[k] - f.frames[k].pos).norm() < 1e-12,
-                    "frame {k} at {q:?}"
-                );
+            for (k, ok) in o.iter().enumerate() {
+                assert!((ok - f.frames[k].pos).norm() < 1e-12, "frame {k} at {q:?}");
             }
         }
     }

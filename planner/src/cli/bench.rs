@@ -38,10 +38,10 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             a.planner
         );
     };
-    if let Some(t) = a.time_limit {
-        if !(t >= 0.0 && t.is_finite()) {
-            bail!("--time-limit must be a non-negative number of seconds, got {t}");
-        }
+    if let Some(t) = a.time_limit
+        && !(t >= 0.0 && t.is_finite())
+    {
+        bail!("--time-limit must be a non-negative number of seconds, got {t}");
     }
     let problem = Problem::from_path(&a.problem)
         .with_context(|| format!("reading {}", a.problem.display()))?;
