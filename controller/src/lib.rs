@@ -5,8 +5,11 @@
 
 pub mod accept;
 pub mod client;
+pub mod core;
 pub mod error;
+pub mod executor;
 pub mod machine;
+pub mod motion;
 pub mod otg;
 pub mod rt;
 pub mod supervisor;
