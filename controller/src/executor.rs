@@ -67,6 +67,17 @@ impl Program {
         Ok(p)
     }
 
+    /// An empty program, as a pool slot.
+    pub fn blank(empty: &Path) -> Box<Self> {
+        Box::new(Self {
+            path: *empty,
+            steps: [None; MAX_STEPS],
+            n_steps: 0,
+            line_durations: [0.0; MAX_WAYPOINTS + MAX_STEPS],
+            duration: 0.0,
+        })
+    }
+
     /// Refills this program in place from `path` (allocation-free reuse).
     pub fn fill(
         &mut self,
@@ -241,13 +252,7 @@ impl Executor {
         .unwrap_or_else(|_| unreachable!("a zero-length line needs no calculation"));
         Self {
             limits,
-            program: Box::new(Program {
-                path: empty,
-                steps: [None; MAX_STEPS],
-                n_steps: 0,
-                line_durations: [0.0; MAX_WAYPOINTS + MAX_STEPS],
-                duration: 0.0,
-            }),
+            program: Program::blank(&empty),
             loaded: false,
             activity: Activity::Idle,
             line: idle,

@@ -17,3 +17,5 @@ pub mod telemetry;
 pub mod ticker;
 pub mod timing;
 pub mod watchdog;
+pub mod prepare;
+pub mod daemon;
