@@ -6,5 +6,6 @@ use clap::Parser;
 
 fn main() -> anyhow::Result<()> {
     let args = cli::Cli::parse();
-    args.command.run()
+    let code = args.command.run()?;
+    std::process::exit(code)
 }

@@ -1,6 +1,9 @@
 //! Command-line interface: one subcommand per file.
 
+pub mod command;
 pub mod otg_eval;
+pub mod run;
+pub mod status;
 
 use clap::{Parser, Subcommand};
 
@@ -16,15 +19,24 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run the controller daemon (the 1 kHz loop with the kinematic plant).
+    Run(run::Args),
+    /// Send an operator command to a running controller and wait for its acknowledgement.
+    Command(command::Args),
+    /// Show a running controller's state and loop statistics.
+    Status(status::Args),
     /// Evaluate the trajectory generator on JSON-lines cases from stdin.
     OtgEval(otg_eval::Args),
 }
 
 impl Command {
     /// Runs the subcommand.
-    pub fn run(self) -> anyhow::Result<()> {
+    pub fn run(self) -> anyhow::Result<i32> {
         match self {
-            Command::OtgEval(a) => otg_eval::run(&a),
+            Command::Run(a) => Ok(run::run(&a)),
+            Command::Command(a) => command::run(&a),
+            Command::Status(a) => status::run(&a),
+            Command::OtgEval(a) => otg_eval::run(&a).map(|()| 0),
         }
     }
 }
