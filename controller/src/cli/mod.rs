@@ -13,12 +13,12 @@ use clap::{Parser, Subcommand};
 pub struct Cli {
     /// The subcommand.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Subcommands,
 }
 
 /// Subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub enum Subcommands {
     /// Run the controller daemon (the 1 kHz loop with the kinematic plant).
     Run(run::Args),
     /// Send an operator command to a running controller and wait for its acknowledgement.
@@ -29,14 +29,14 @@ pub enum Command {
     OtgEval(otg_eval::Args),
 }
 
-impl Command {
+impl Subcommands {
     /// Runs the subcommand.
     pub fn run(self) -> anyhow::Result<i32> {
         match self {
-            Command::Run(a) => Ok(run::run(&a)),
-            Command::Command(a) => command::run(&a),
-            Command::Status(a) => status::run(&a),
-            Command::OtgEval(a) => otg_eval::run(&a).map(|()| 0),
+            Subcommands::Run(a) => Ok(run::run(&a)),
+            Subcommands::Command(a) => command::run(&a),
+            Subcommands::Status(a) => status::run(&a),
+            Subcommands::OtgEval(a) => otg_eval::run(&a).map(|()| 0),
         }
     }
 }
