@@ -85,7 +85,15 @@ mod tests {
     #[test]
     fn brake_restores_validity() {
         let (vm, am, jm) = (1.0, 2.0, 10.0);
-        for &(v, a) in &[(1.5, 0.0), (0.9, 1.5), (-1.4, 3.0), (0.0, 3.0), (2.0, -1.0), (-3.0, -5.0), (3.0, -5.0)] {
+        for &(v, a) in &[
+            (1.5, 0.0),
+            (0.9, 1.5),
+            (-1.4, 3.0),
+            (0.0, 3.0),
+            (2.0, -1.0),
+            (-3.0, -5.0),
+            (3.0, -5.0),
+        ] {
             let mut p = Profile::new(Pva { p: 0.0, v, a });
             let e = brake(Pva { p: 0.0, v, a }, vm, am, jm, &mut p);
             assert!(e.a.abs() <= am * (1.0 + 1e-9), "{v} {a} -> {e:?}");

@@ -2,8 +2,8 @@
 //! final-state errors and the re-plan-every-cycle loop. Shared by `controller otg-eval`
 //! and the tests. Not real-time code (it allocates for JSON).
 
-use rand::seq::SliceRandom;
 use rand::SeedableRng;
+use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -159,7 +159,8 @@ pub fn final_error(traj: &Trajectory, inp: &Input) -> Pva3 {
     for k in 0..inp.dofs {
         e.p = e.p.max((s.position[k] - inp.target.position[k]).abs());
         e.v = e.v.max((s.velocity[k] - inp.target.velocity[k]).abs());
-        e.a = e.a.max((s.acceleration[k] - inp.target.acceleration[k]).abs());
+        e.a =
+            e.a.max((s.acceleration[k] - inp.target.acceleration[k]).abs());
     }
     e
 }
@@ -191,13 +192,12 @@ pub fn sampled_max(traj: &Trajectory, inp: &Input, dt: f64) -> Vaj {
         traj.at_time(t, &mut cur);
         check_state(&cur, &mut m);
         for k in 0..n {
-            m.v = m.v.max(((cur.position[k] - prev.position[k]) / h).abs() / l.max_velocity[k]);
-            m.a = m
-                .a
-                .max(((cur.velocity[k] - prev.velocity[k]) / h).abs() / l.max_acceleration[k]);
-            m.j = m
-                .j
-                .max(((cur.acceleration[k] - prev.acceleration[k]) / h).abs() / l.max_jerk[k]);
+            m.v =
+                m.v.max(((cur.position[k] - prev.position[k]) / h).abs() / l.max_velocity[k]);
+            m.a =
+                m.a.max(((cur.velocity[k] - prev.velocity[k]) / h).abs() / l.max_acceleration[k]);
+            m.j =
+                m.j.max(((cur.acceleration[k] - prev.acceleration[k]) / h).abs() / l.max_jerk[k]);
         }
         prev = cur;
         t_prev = t;

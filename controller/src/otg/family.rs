@@ -16,7 +16,8 @@
 //! once its middle phase has been passed, which makes the 1 kHz re-plan reproduce itself.
 
 use super::profile::{Profile, Pva};
-use super::transfer::{Transfer, stop_velocity, transfer};
+use super::roots::Param;
+use super::transfer::{Transfer, stop_velocity, transfer_du};
 
 /// One joint's problem, after the brake pre-phase.
 #[derive(Clone, Copy, Debug)]
@@ -54,7 +55,13 @@ impl Dof {
     /// The problem from `start` to `target` under the limits.
     pub fn new(start: Pva, target: Pva, vmax: f64, amax: f64, jmax: f64) -> Dof {
         let s0 = stop_velocity(start.v, start.a, jmax).clamp(-vmax, vmax);
-        let s1 = stop_velocity(target.v, -target.a, jmax).clamp(-vmax, vmax);
+        let mut s1 = stop_velocity(target.v, -target.a, jmax).clamp(-vmax, vmax);
+        // A state on its final arc has s0 = s1 up to rounding: make the cusps coincide so the
+        // remaining arc is represented exactly (re-plan stability).
+        // The snap changes the target velocity by at most 1e-12 relative.
+        if (s1 - s0).abs() <= 1e-12 * s0.abs().max(s1.abs()) + 1e-14 * vmax {
+            s1 = s0;
+        }
         Dof {
             start,
             target,
@@ -69,26 +76,28 @@ impl Dof {
 
     /// Departure transfer to (v3, 0).
     #[inline]
-    pub fn dep(&self, v3: f64) -> Transfer {
-        transfer(self.start.v, self.start.a, v3, self.jmax, self.amax)
+    pub fn dep(&self, v3: Param) -> Transfer {
+        let du = (v3.base - self.s0) + v3.off;
+        transfer_du(self.start.v, self.start.a, du, self.jmax, self.amax)
     }
 
     /// Arrival transfer from (v3, 0), computed in reversed time.
     #[inline]
-    pub fn arr(&self, v3: f64) -> Transfer {
-        transfer(self.target.v, -self.target.a, v3, self.jmax, self.amax)
+    pub fn arr(&self, v3: Param) -> Transfer {
+        let du = (v3.base - self.s1) + v3.off;
+        transfer_du(self.target.v, -self.target.a, du, self.jmax, self.amax)
     }
 
     /// Distance and duration of the cruise-family profile with t3 = 0.
     #[inline]
-    pub fn cruise(&self, v3: f64) -> (f64, f64) {
+    pub fn cruise(&self, v3: Param) -> (f64, f64) {
         let d = self.dep(v3);
         let a = self.arr(v3);
         (d.dist + a.dist, d.dur + a.dur)
     }
 
     /// Builds the cruise-family profile (v3, t3) onto `prof`.
-    pub fn build_cruise(&self, v3: f64, t3: f64, prof: &mut Profile) -> bool {
+    pub fn build_cruise(&self, v3: Param, t3: f64, prof: &mut Profile) -> bool {
         let d = self.dep(v3);
         let a = self.arr(v3);
         let mut ok = prof.push(d.j, d.t[0]) && prof.push(0.0, d.t[1]) && prof.push(-d.j, d.t[2]);
@@ -126,7 +135,11 @@ impl Dof {
             if !(a0 < 0.0 && c < 0.0) {
                 return None;
             }
-            let hi = if af < 0.0 { -(af * af + c).max(0.0).sqrt() } else { 0.0 };
+            let hi = if af < 0.0 {
+                -(af * af + c).max(0.0).sqrt()
+            } else {
+                0.0
+            };
             (hi >= a0).then_some((a0, hi))
         } else {
             // a2 in [0, af]; the departure arc needs a1 = √(a2² + C) >= a0, i.e. for a0 > 0
@@ -134,7 +147,11 @@ impl Dof {
             if !(af > 0.0 && c > 0.0) {
                 return None;
             }
-            let lo = if a0 > 0.0 { (a0 * a0 - c).max(0.0).sqrt() } else { 0.0 };
+            let lo = if a0 > 0.0 {
+                (a0 * a0 - c).max(0.0).sqrt()
+            } else {
+                0.0
+            };
             (af >= lo).then_some((lo, af))
         }
     }
@@ -187,7 +204,8 @@ impl Dof {
     #[inline]
     pub fn direct_eval(&self, d: Direct) -> Option<(f64, f64)> {
         let ph = self.direct_phases(d)?;
-        let (mut p, mut v, mut a, mut t) = (0.0, d.sigma * self.start.v, d.sigma * self.start.a, 0.0);
+        let (mut p, mut v, mut a, mut t) =
+            (0.0, d.sigma * self.start.v, d.sigma * self.start.a, 0.0);
         for (jj, tt) in ph {
             p += tt * (v + tt * (0.5 * a + tt * (jj / 6.0)));
             v += tt * (a + tt * (0.5 * jj));

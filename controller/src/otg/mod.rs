@@ -37,4 +37,6 @@ pub mod types;
 pub use online::{Otg, Output};
 pub use profile::{Profile, Pva};
 pub use sync::{MAX_DURATION, Trajectory, calculate, validate};
-pub use types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError, PositionLimits, Status};
+pub use types::{
+    Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError, PositionLimits, Status,
+};

@@ -7,6 +7,30 @@
 //! sampled local extrema of |f| are searched for touching (double) roots, which is exactly
 //! where targets on the edge of the feasible set put them.
 
+/// A parameter value as (breakpoint, offset): the offset from a cusp stays exact even when
+/// far below one ulp of the value itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Param {
+    /// The breakpoint it is measured from.
+    pub base: f64,
+    /// The offset.
+    pub off: f64,
+}
+
+impl Param {
+    /// A plain value.
+    #[inline]
+    pub fn at(x: f64) -> Param {
+        Param { base: x, off: 0.0 }
+    }
+
+    /// The value (rounded).
+    #[inline]
+    pub fn x(&self) -> f64 {
+        self.base + self.off
+    }
+}
+
 /// Capacity of a root list.
 pub const MAX_ROOTS: usize = 16;
 
@@ -14,7 +38,7 @@ pub const MAX_ROOTS: usize = 16;
 #[derive(Clone, Copy, Debug)]
 pub struct Roots {
     /// The roots, unsorted.
-    pub x: [f64; MAX_ROOTS],
+    pub x: [Param; MAX_ROOTS],
     /// How many are valid.
     pub n: usize,
 }
@@ -22,7 +46,7 @@ pub struct Roots {
 impl Default for Roots {
     fn default() -> Self {
         Roots {
-            x: [0.0; MAX_ROOTS],
+            x: [Param::at(0.0); MAX_ROOTS],
             n: 0,
         }
     }
@@ -32,7 +56,7 @@ impl Roots {
     /// Adds a root (dropped silently when full; the capacity is far above what the families
     /// produce).
     #[inline]
-    pub fn push(&mut self, x: f64) {
+    pub fn push(&mut self, x: Param) {
         if self.n < MAX_ROOTS {
             self.x[self.n] = x;
             self.n += 1;
@@ -40,7 +64,7 @@ impl Roots {
     }
 
     /// The roots as a slice.
-    pub fn as_slice(&self) -> &[f64] {
+    pub fn as_slice(&self) -> &[Param] {
         &self.x[..self.n]
     }
 
@@ -48,7 +72,7 @@ impl Roots {
     pub fn sort(&mut self) {
         for i in 1..self.n {
             let mut k = i;
-            while k > 0 && self.x[k - 1] > self.x[k] {
+            while k > 0 && self.x[k - 1].x() > self.x[k].x() {
                 self.x.swap(k - 1, k);
                 k -= 1;
             }
@@ -56,18 +80,24 @@ impl Roots {
     }
 }
 
-/// The cosine map of θ in [0, 1] onto [lo, hi], accurate near both ends.
+/// The cosine map of θ in [0, 1] onto [lo, hi], as an offset from the nearer end.
 #[inline]
-pub fn map(lo: f64, hi: f64, th: f64) -> f64 {
+pub fn map(lo: f64, hi: f64, th: f64) -> Param {
     let w = hi - lo;
     if th <= 0.0 {
-        lo
+        Param::at(lo)
     } else if th >= 1.0 {
-        hi
+        Param::at(hi)
     } else if th < 0.5 {
-        lo + w * 0.5 * (1.0 - (std::f64::consts::PI * th).cos())
+        Param {
+            base: lo,
+            off: w * 0.5 * (1.0 - (std::f64::consts::PI * th).cos()),
+        }
     } else {
-        hi - w * 0.5 * (1.0 + (std::f64::consts::PI * th).cos())
+        Param {
+            base: hi,
+            off: -w * 0.5 * (1.0 + (std::f64::consts::PI * th).cos()),
+        }
     }
 }
 
@@ -128,12 +158,12 @@ pub fn illinois(
 }
 
 /// Number of sampling intervals per piece.
-const SAMPLES: usize = 8;
+const SAMPLES: usize = 6;
 
 /// Finds the roots of f on [lo, hi] (f(x) = value), including touching roots where the
 /// minimum of |f| is within `touch_tol`. Appends x values to `out`.
 pub fn find_roots(
-    f: &mut impl FnMut(f64) -> f64,
+    f: &mut impl FnMut(Param) -> f64,
     lo: f64,
     hi: f64,
     tol: f64,
@@ -141,8 +171,8 @@ pub fn find_roots(
     out: &mut Roots,
 ) {
     if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
-        if hi == lo && f(lo).abs() <= touch_tol {
-            out.push(lo);
+        if hi == lo && f(Param::at(lo)).abs() <= touch_tol {
+            out.push(Param::at(lo));
         }
         return;
     }
@@ -174,8 +204,16 @@ pub fn find_roots(
         if fi.is_nan() || fi.abs() <= tol {
             continue;
         }
-        let left = if i > 0 { gv[i - 1] } else { f64::INFINITY * fi.signum() };
-        let right = if i < SAMPLES { gv[i + 1] } else { f64::INFINITY * fi.signum() };
+        let left = if i > 0 {
+            gv[i - 1]
+        } else {
+            f64::INFINITY * fi.signum()
+        };
+        let right = if i < SAMPLES {
+            gv[i + 1]
+        } else {
+            f64::INFINITY * fi.signum()
+        };
         if left.is_nan() || right.is_nan() {
             continue;
         }
@@ -247,7 +285,11 @@ fn touch_search(
             break;
         }
     }
-    let (x, gx) = if gc.abs() < gd.abs() { (c, gc) } else { (d, gd) };
+    let (x, gx) = if gc.abs() < gd.abs() {
+        (c, gc)
+    } else {
+        (d, gd)
+    };
     if gx.abs() <= touch_tol {
         out.push(map(lo, hi, x));
     }

@@ -16,7 +16,7 @@
 //! duration of an extremal profile (t3 = 0 or |v3| = vmax), as in Ruckig's step 1.
 
 use super::family::{Direct, Dof};
-use super::roots::{Roots, find_roots};
+use super::roots::{Param, Roots, find_roots};
 
 /// Capacity of one joint's component list.
 pub const MAX_COMPONENTS: usize = 16;
@@ -27,14 +27,20 @@ pub enum Kind {
     /// Cruise family on the parameter interval [v_lo, v_hi] (one sign).
     Cruise {
         /// Parameter interval, lower end.
-        v_lo: f64,
+        v_lo: Param,
         /// Parameter interval, upper end.
-        v_hi: f64,
+        v_hi: Param,
     },
     /// Cruise at v3 = 0 (the distance matches with t3 = 0 at zero velocity): any duration.
     Wait,
     /// One direct-branch profile (an isolated duration).
     Direct(Direct),
+    /// A single constant-jerk arc straight onto the target (what remains of any profile on
+    /// its last arc).
+    Arc {
+        /// Jerk.
+        j: f64,
+    },
 }
 
 /// A closed interval of feasible durations and how to realize it.
@@ -89,14 +95,16 @@ impl Feasible {
 pub fn pos_tol(d: &Dof) -> f64 {
     // Relative to the move itself (tiny moves need tiny absolute tolerances), and to the
     // rounding of the absolute position.
-    4e-16 * (d.pd.abs() + d.start.p.abs()) + 1e-300
+    1e-15 * d.pd.abs() + 1e-300
 }
 
 /// Tolerance for touching (double) roots: an extremum of the distance that reaches the
 /// target within this is a root (targets exactly on the edge of the feasible set).
 #[inline]
 pub fn touch_tol(d: &Dof) -> f64 {
-    1e-10 * d.pd.abs() + 1e-14 * (1.0 + d.start.p.abs())
+    // The absolute part is the rounding noise of a state sampled from a long trajectory
+    // (measured up to 6e-14 on the re-plan loop); it is far below the 1e-8 final tolerance.
+    1e-10 * d.pd.abs() + 4e-13 * (1.0 + d.start.p.abs())
 }
 
 /// Step 1 for one joint.
@@ -113,39 +121,65 @@ pub fn feasible(d: &Dof) -> Feasible {
     let tol = pos_tol(d);
     let touch = touch_tol(d);
     let vmax = d.vmax;
-    let mut f = |v: f64| d.pd - d.cruise(v).0;
+    let mut f = |v: Param| d.pd - d.cruise(v).0;
 
     // Roots of f on [−vmax, vmax], piecewise between the cusps s0 and s1.
-    let mut br = [-vmax, d.s0.min(d.s1), d.s0.max(d.s1), vmax];
-    br[1] = br[1].clamp(-vmax, vmax);
-    br[2] = br[2].clamp(-vmax, vmax);
+    // Breakpoints: the cusps s0, s1, where each transfer starts to saturate at ±amax (the
+    // distance changes character within amax²/J of the cusp, often far below the sampling
+    // step of the whole range), and 0.
+    let (j, am) = (d.jmax, d.amax);
+    let sat = |ap0: f64| ((am * am - ap0 * ap0) / j).max(0.0);
+    let (a0, af) = (d.start.a, d.target.a);
+    let mut br = [
+        -vmax,
+        d.s0,
+        d.s1,
+        d.s0 + sat(a0.max(0.0)),
+        d.s0 - sat((-a0).max(0.0)),
+        d.s1 + sat((-af).max(0.0)),
+        d.s1 - sat(af.max(0.0)),
+        0.0,
+        vmax,
+    ];
+    for b in br.iter_mut() {
+        *b = b.clamp(-vmax, vmax);
+    }
+    // Sort (insertion: 9 values).
+    for i in 1..br.len() {
+        let mut k = i;
+        while k > 0 && br[k - 1] > br[k] {
+            br.swap(k - 1, k);
+            k -= 1;
+        }
+    }
     let mut roots = Roots::default();
-    for k in 0..3 {
+    for k in 0..br.len() - 1 {
         if br[k + 1] > br[k] {
             find_roots(&mut f, br[k], br[k + 1], tol, touch, &mut roots);
         }
     }
-    roots.push(-vmax);
-    roots.push(vmax);
-    roots.push(0.0);
+    roots.push(Param::at(-vmax));
+    roots.push(Param::at(vmax));
+    roots.push(Param::at(0.0));
     roots.sort();
 
-    let g = |v: f64| {
+    let g = |v: Param| {
         let (p, t) = d.cruise(v);
-        if v == 0.0 {
+        if v.x() == 0.0 {
             return f64::INFINITY;
         }
-        let t3 = (d.pd - p) / v;
+        let t3 = (d.pd - p) / v.x();
         t + if t3 > 0.0 { t3 } else { 0.0 }
     };
     let xs = roots.as_slice();
     for w in xs.windows(2) {
         let (l, h) = (w[0], w[1]);
-        if h <= l || (l < 0.0 && h > 0.0) {
+        let (lx, hx) = (l.x(), h.x());
+        if hx <= lx || (lx < 0.0 && hx > 0.0) {
             continue;
         }
-        let mid = 0.5 * (l + h);
-        let fm = f(mid);
+        let mid = 0.5 * (lx + hx);
+        let fm = f(Param::at(mid));
         if mid > 0.0 && fm >= 0.0 {
             out.push(Component {
                 t_lo: g(h),
@@ -160,7 +194,20 @@ pub fn feasible(d: &Dof) -> Feasible {
             });
         }
     }
-    let (p0, t0) = d.cruise(0.0);
+    // Every root is an extremal profile (t3 = 0) even where both neighbours have t3 < 0
+    // (f touching zero from the wrong side): an isolated duration. This is the remaining
+    // tail of a profile whose middle phase has passed, the common re-plan case.
+    for &r in xs {
+        if r.x() != 0.0 && (d.pd - d.cruise(r).0).abs() <= touch {
+            let t = g(r);
+            out.push(Component {
+                t_lo: t,
+                t_hi: t,
+                kind: Kind::Cruise { v_lo: r, v_hi: r },
+            });
+        }
+    }
+    let (p0, t0) = d.cruise(Param::at(0.0));
     if (d.pd - p0).abs() <= touch {
         out.push(Component {
             t_lo: t0,
@@ -169,20 +216,45 @@ pub fn feasible(d: &Dof) -> Feasible {
         });
     }
 
+    // The single arc onto the target: exists when C = 0 (up to rounding) and the distance
+    // matches.
+    let (a0, af) = (d.start.a, d.target.a);
+    let ta = (af - a0).abs() / d.jmax;
+    let ja = if af >= a0 { d.jmax } else { -d.jmax };
+    let dv = d.target.v - (d.start.v + a0 * ta + 0.5 * ja * ta * ta);
+    if dv.abs() <= 1e-12 * (d.vmax + d.start.v.abs()) {
+        let dist = ta * (d.start.v + ta * (0.5 * a0 + ta * ja / 6.0));
+        if (d.pd - dist).abs() <= touch {
+            out.push(Component {
+                t_lo: ta,
+                t_hi: ta,
+                kind: Kind::Arc { j: ja },
+            });
+        }
+    }
+
     // Direct branches in both directions.
     for sigma in [1.0, -1.0] {
         for nf in [true, false] {
             let Some((lo, hi)) = d.direct_range(sigma, nf) else {
                 continue;
             };
-            let mut fd = |x: f64| match d.direct_eval(Direct { sigma, nf, x }) {
+            let mut fd = |x: Param| match d.direct_eval(Direct {
+                sigma,
+                nf,
+                x: x.x(),
+            }) {
                 Some((p, _)) => d.pd - p,
                 None => f64::NAN,
             };
             let mut r = Roots::default();
             find_roots(&mut fd, lo, hi, tol, touch, &mut r);
             for &x in r.as_slice() {
-                let dir = Direct { sigma, nf, x };
+                let dir = Direct {
+                    sigma,
+                    nf,
+                    x: x.x(),
+                };
                 if let Some((p, t)) = d.direct_eval(dir)
                     && (d.pd - p).abs() <= touch
                 {

@@ -10,7 +10,7 @@
 
 use super::family::Dof;
 use super::profile::Profile;
-use super::roots::{illinois, map};
+use super::roots::{Param, illinois, map};
 use super::step1::{Component, Kind, pos_tol};
 
 /// Appends to `prof` the profile of component `c` with duration `t` (relative to the start
@@ -18,12 +18,13 @@ use super::step1::{Component, Kind, pos_tol};
 pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
     match c.kind {
         Kind::Wait => {
-            let (_, t0) = d.cruise(0.0);
-            d.build_cruise(0.0, t - t0, prof)
+            let (_, t0) = d.cruise(Param::at(0.0));
+            d.build_cruise(Param::at(0.0), t - t0, prof)
         }
         Kind::Direct(dir) => d.build_direct(dir, prof),
+        Kind::Arc { j } => prof.push(j, c.t_lo),
         Kind::Cruise { v_lo, v_hi } => {
-            let positive = v_lo + v_hi > 0.0;
+            let positive = v_lo.x() + v_hi.x() > 0.0;
             // The parameter end that realizes the shortest / longest duration.
             let (v_short, v_long) = if positive { (v_hi, v_lo) } else { (v_lo, v_hi) };
             let eps = 1e-15 * (1.0 + t);
@@ -32,10 +33,11 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
             } else if c.t_hi.is_finite() && t >= c.t_hi - eps {
                 v_long
             } else {
+                let (lo, hi) = (v_lo.x(), v_hi.x());
                 let mut h = |th: f64| {
-                    let v = map(v_lo, v_hi, th);
+                    let v = map(lo, hi, th);
                     let (p, tt) = d.cruise(v);
-                    p + v * (t - tt) - d.pd
+                    p + v.x() * (t - tt) - d.pd
                 };
                 let (ha, hb) = (h(0.0), h(1.0));
                 if ha >= 0.0 {
@@ -44,7 +46,7 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                     v_hi
                 } else {
                     let tol = pos_tol(d);
-                    map(v_lo, v_hi, illinois(&mut h, 0.0, ha, 1.0, hb, tol))
+                    map(lo, hi, illinois(&mut h, 0.0, ha, 1.0, hb, tol))
                 }
             };
             let (_, tt) = d.cruise(v3);

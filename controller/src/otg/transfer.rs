@@ -35,8 +35,13 @@ pub fn stop_velocity(v: f64, a: f64, jmax: f64) -> f64 {
 /// rounding, which is clamped).
 #[inline]
 pub fn transfer(v0: f64, a0: f64, vt: f64, jmax: f64, amax: f64) -> Transfer {
-    let s = stop_velocity(v0, a0, jmax);
-    let du = vt - s;
+    transfer_du(v0, a0, vt - stop_velocity(v0, a0, jmax), jmax, amax)
+}
+
+/// The transfer with the target given as its offset `du = vt − s` from the stop velocity
+/// (exact for targets a rounding error away from the cusp at s).
+#[inline]
+pub fn transfer_du(v0: f64, a0: f64, du: f64, jmax: f64, amax: f64) -> Transfer {
     let sigma = if du >= 0.0 { 1.0 } else { -1.0 };
     let u = du.abs();
     let a1 = sigma * a0; // the start acceleration in the mirrored (upward) frame
