@@ -66,7 +66,21 @@ pub struct Feasible {
 }
 
 impl Feasible {
-    fn push(&mut self, c: Component) {
+    /// An empty set.
+    pub fn empty() -> Feasible {
+        Feasible {
+            comps: [Component {
+                t_lo: 0.0,
+                t_hi: 0.0,
+                kind: Kind::Wait,
+            }; MAX_COMPONENTS],
+            n: 0,
+            t_min: f64::INFINITY,
+        }
+    }
+
+    /// Adds a component.
+    pub fn push(&mut self, c: Component) {
         if self.n < MAX_COMPONENTS && c.t_lo.is_finite() {
             self.comps[self.n] = c;
             self.n += 1;
@@ -107,17 +121,29 @@ pub fn touch_tol(d: &Dof) -> f64 {
     1e-10 * d.pd.abs() + 4e-13 * (1.0 + d.start.p.abs())
 }
 
+/// The single constant-jerk arc onto the target, if the state lies on one (velocity and
+/// distance match up to rounding). This is also valid from states whose stop velocity is
+/// beyond vmax (the tail of a profile towards a target with |a| > 0), so it is checked
+/// before any brake.
+pub fn single_arc(d: &Dof) -> Option<Component> {
+    let (a0, af) = (d.start.a, d.target.a);
+    let ta = (af - a0).abs() / d.jmax;
+    let ja = if af >= a0 { d.jmax } else { -d.jmax };
+    let dv = d.target.v - (d.start.v + a0 * ta + 0.5 * ja * ta * ta);
+    if dv.abs() > 1e-12 * (d.vmax + d.start.v.abs()) {
+        return None;
+    }
+    let dist = ta * (d.start.v + ta * (0.5 * a0 + ta * ja / 6.0));
+    ((d.pd - dist).abs() <= touch_tol(d)).then_some(Component {
+        t_lo: ta,
+        t_hi: ta,
+        kind: Kind::Arc { j: ja },
+    })
+}
+
 /// Step 1 for one joint.
 pub fn feasible(d: &Dof) -> Feasible {
-    let mut out = Feasible {
-        comps: [Component {
-            t_lo: 0.0,
-            t_hi: 0.0,
-            kind: Kind::Wait,
-        }; MAX_COMPONENTS],
-        n: 0,
-        t_min: f64::INFINITY,
-    };
+    let mut out = Feasible::empty();
     let tol = pos_tol(d);
     let touch = touch_tol(d);
     let vmax = d.vmax;
@@ -216,21 +242,8 @@ pub fn feasible(d: &Dof) -> Feasible {
         });
     }
 
-    // The single arc onto the target: exists when C = 0 (up to rounding) and the distance
-    // matches.
-    let (a0, af) = (d.start.a, d.target.a);
-    let ta = (af - a0).abs() / d.jmax;
-    let ja = if af >= a0 { d.jmax } else { -d.jmax };
-    let dv = d.target.v - (d.start.v + a0 * ta + 0.5 * ja * ta * ta);
-    if dv.abs() <= 1e-12 * (d.vmax + d.start.v.abs()) {
-        let dist = ta * (d.start.v + ta * (0.5 * a0 + ta * ja / 6.0));
-        if (d.pd - dist).abs() <= touch {
-            out.push(Component {
-                t_lo: ta,
-                t_hi: ta,
-                kind: Kind::Arc { j: ja },
-            });
-        }
+    if let Some(c) = single_arc(d) {
+        out.push(c);
     }
 
     // Direct branches in both directions.

@@ -10,7 +10,7 @@
 use super::brake::brake;
 use super::family::Dof;
 use super::profile::{Profile, Pva};
-use super::step1::{Feasible, feasible};
+use super::step1::{Feasible, feasible, single_arc};
 use super::step2::build;
 use super::transfer::stop_velocity;
 use super::types::{Field, Input, KinState, MAX_DOFS, OtgError};
@@ -233,15 +233,33 @@ pub fn calculate(input: &Input, out: &mut Trajectory) -> Result<(), OtgError> {
         }
         let l = &input.limits;
         let (vm, am, jm) = (l.max_velocity[k], l.max_acceleration[k], l.max_jerk[k]);
-        let after = brake(cur, vm, am, jm, &mut out.profiles[k]);
-        w.t_brake[k] = out.profiles[k].duration();
         let target = Pva {
             p: input.target.position[k],
             v: input.target.velocity[k],
             a: input.target.acceleration[k],
         };
-        let d = Dof::new(after, target, vm, am, jm);
-        let f = feasible(&d);
+        let after = brake(cur, vm, am, jm, &mut out.profiles[k]);
+        let (d, f) = if out.profiles[k].is_empty() {
+            let d = Dof::new(after, target, vm, am, jm);
+            (d, feasible(&d))
+        } else {
+            // A state beyond the stop-velocity limit that lies on a single arc onto the
+            // target needs no brake: follow the arc.
+            let d0 = Dof::new(cur, target, vm, am, jm);
+            match single_arc(&d0) {
+                Some(c) => {
+                    out.profiles[k] = Profile::new(cur);
+                    let mut f = Feasible::empty();
+                    f.push(c);
+                    (d0, f)
+                }
+                None => {
+                    let d = Dof::new(after, target, vm, am, jm);
+                    (d, feasible(&d))
+                }
+            }
+        };
+        w.t_brake[k] = out.profiles[k].duration();
         if f.n == 0 || !f.t_min.is_finite() {
             return Err(OtgError::Internal {
                 joint: k,

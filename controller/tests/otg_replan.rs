@@ -1,0 +1,54 @@
+//! The re-plan-every-cycle loop at 1 kHz on re-plan cases built (seeded) from the fixture
+//! families. Asserts what is measured today; docs/otg.md gives the full --replan figures.
+#![allow(clippy::unwrap_used)]
+
+use controller::otg::eval::{Case, replan, replan_cases};
+
+/// Measured: 230 of 232 arrive (seed 4).
+const KNOWN_NOT_ARRIVED: usize = 2;
+
+#[test]
+fn replan_loop_single_joint() {
+    let p = format!(
+        "{}/../tests/fixtures/otg/cases.jsonl",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let cases: Vec<Case> = std::fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // Single-joint cases of the re-plan selection with T0 <= 3 s keep the test short.
+    let sel: Vec<Case> = replan_cases(&cases, 4, 2000)
+        .into_iter()
+        .filter(|c| c.dofs == 1)
+        .collect();
+    let mut run = 0;
+    let mut arrived = 0;
+    let mut consistent = 0;
+    for c in &sel {
+        let inp = c.input().unwrap();
+        let mut t = controller::otg::Trajectory::default();
+        controller::otg::calculate(&inp, &mut t).unwrap();
+        if t.duration() > 3.0 {
+            continue;
+        }
+        run += 1;
+        let r = replan(c.id, &inp, 0.001);
+        assert!(r.error.is_none(), "case {}: {:?}", c.id, r.error);
+        arrived += usize::from(r.arrived);
+        consistent += usize::from(r.arrived && r.max_jump <= 1e-6);
+    }
+    println!(
+        "single-joint re-plan: {run} run, {arrived} arrived, {consistent} with max_jump <= 1e-6"
+    );
+    assert!(run >= 100);
+    // Known gap (docs/otg.md): 2 of these 232 cases hit a state outside our families.
+    assert!(
+        run - arrived <= KNOWN_NOT_ARRIVED,
+        "{arrived} of {run} arrived"
+    );
+    // Every case that arrives reproduced its own trajectory: remaining time shrinks by
+    // exactly one cycle (within 1e-6 s).
+    assert_eq!(consistent, arrived);
+}
