@@ -330,10 +330,10 @@ fn bad_paths_are_rejected_with_a_reason_and_the_arms_keep_still() {
         Err(Rejection::StartMismatch { step: 0, .. })
     ));
     // A corridor through the needle arm's shaft.
-    let bad = PathBuilder::new(5).moves(
+    let bad = single_move(
+        5,
         ArmMask::GRIPPER,
         &[r.start[1].to_vec(), r.start[0].to_vec()],
-        0,
     );
     let vp = validate_path(&bad.path, None).unwrap();
     let placement = sim_bridge::needle::NeedleModel::new(&r.robot.setup.needle).initial_placement();

@@ -53,7 +53,8 @@ pub use msg::event::{Event, EventKind, NO_ARM, validate_event};
 pub use msg::heartbeat::{Heartbeat, Role, validate_heartbeat};
 pub use msg::loop_stats::{LoopStats, Percentiles, validate_loop_stats};
 pub use msg::path::{
-    MAX_STEPS, MAX_WAYPOINTS, Path, Step, StepKind, ValidPath, ValidStep, validate_path,
+    MAX_STEPS, MAX_WAYPOINTS, Path, PathBuilder, Step, StepKind, ValidPath, ValidStep,
+    validate_path,
 };
 pub use msg::plan_request::{Budget, PlanRequest, PlanTask, TaskKind, validate_plan_request};
 pub use msg::plan_result::{

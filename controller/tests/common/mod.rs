@@ -4,7 +4,7 @@
 
 use controller::core::{ControllerCore, CoreConfig, ResetTarget, tracking_tolerance};
 use controller::executor::Program;
-use shm_types::{ArmMask, Path, Step, StepKind, Text, validate_path, zeroed};
+use shm_types::{ArmMask, Path, PathBuilder, Text, validate_path};
 use sim_bridge::collision::World;
 use sim_bridge::handoff::handoff_goals;
 use sim_bridge::metric::joint_limits;
@@ -53,63 +53,30 @@ pub fn core(r: &Rig, plant_cfg: KinematicPlantConfig) -> ControllerCore {
     ControllerCore::new(cfg, plant, &resets)
 }
 
-/// A path builder.
+/// A path under construction (the wire contract's builder) and its timing.
 #[derive(Debug)]
-pub struct PathBuilder {
+pub struct TestPath {
     pub path: Path,
 }
 
-impl PathBuilder {
-    pub fn new(path_id: u64) -> Self {
-        let mut path: Path = zeroed();
-        path.path_id = path_id;
-        path.request_id = 100 + path_id;
-        path.scenario = Text::from_str_truncated("free_handoff");
-        Self { path }
-    }
-
-    pub fn moves(mut self, arms: ArmMask, waypoints: &[Vec<f64>], contacts: u32) -> Self {
-        let p = &mut self.path;
-        let first = p.n_waypoints as usize;
-        for (i, w) in waypoints.iter().enumerate() {
-            p.waypoints[first + i][..w.len()].copy_from_slice(w);
-        }
-        p.steps[p.n_steps as usize] = Step {
-            kind: StepKind::Move.tag(),
-            arm_mask: arms.bits(),
-            first: first as u32,
-            count: waypoints.len() as u32,
-            contacts,
-            ..Default::default()
-        };
-        p.n_steps += 1;
-        p.n_waypoints += waypoints.len() as u32;
-        self
-    }
-
-    pub fn jaw(mut self, arm: ArmId, target: f64, dwell_s: f64, contacts: u32) -> Self {
-        let p = &mut self.path;
-        p.steps[p.n_steps as usize] = Step {
-            kind: StepKind::Jaw.tag(),
-            jaw_arm: u32::from(arm.tag()),
-            jaw_target: target,
-            dwell_s,
-            contacts,
-            ..Default::default()
-        };
-        p.n_steps += 1;
-        self
-    }
-
+impl TestPath {
     pub fn program(&self, r: &Rig, start: &Joints2) -> Box<Program> {
         let vp = validate_path(&self.path, None).unwrap();
         Program::new(&self.path, &vp, &joint_limits(&r.robot.setup), start).unwrap()
     }
 }
 
+/// A one-arm move through `waypoints`.
+pub fn single_move(path_id: u64, arms: ArmMask, waypoints: &[Vec<f64>]) -> TestPath {
+    let mut b = PathBuilder::new(path_id, 100 + path_id, "free_handoff");
+    b.moves(arms, waypoints.iter().map(|w| w.as_slice()), 0)
+        .unwrap();
+    TestPath { path: b.build() }
+}
+
 /// The handoff from the free_handoff start: gripper to pre-grasp (opening its jaw), final
 /// approach, close, needle arm releases, gripper retracts.
-pub fn handoff_path(r: &Rig, path_id: u64) -> PathBuilder {
+pub fn handoff_path(r: &Rig, path_id: u64) -> TestPath {
     let needle = sim_bridge::needle::NeedleModel::new(&r.robot.setup.needle);
     let placement = needle.initial_placement();
     let jaw = r.robot.setup.jaw;
@@ -140,18 +107,12 @@ pub fn handoff_path(r: &Rig, path_id: u64) -> PathBuilder {
     let mut at_grasp = g.grasp;
     at_grasp[4] = jaw.hold;
     use shm_types::msg::path::{CONTACT_HOLDER_JAW_NEEDLE as H, CONTACT_RECEIVER_JAW_NEEDLE as R};
-    PathBuilder::new(path_id)
-        .moves(
-            ArmMask::GRIPPER,
-            &[s.to_vec(), mid.to_vec(), pre.to_vec()],
-            0,
-        )
-        .moves(ArmMask::GRIPPER, &[pre.to_vec(), grasp.to_vec()], R)
-        .jaw(ArmId::Gripper, jaw.hold, jaw.dwell_after_close, R | H)
-        .jaw(ArmId::Needle, jaw.open, 0.0, R | H)
-        .moves(
-            ArmMask::GRIPPER,
-            &[at_grasp.to_vec(), retract.to_vec()],
-            R | H,
-        )
+    let mut b = PathBuilder::new(path_id, 100 + path_id, "free_handoff");
+    b.moves(ArmMask::GRIPPER, [&s[..], &mid[..], &pre[..]], 0)
+        .and_then(|b| b.moves(ArmMask::GRIPPER, [&pre[..], &grasp[..]], R))
+        .and_then(|b| b.jaw(ArmId::Gripper, jaw.hold, jaw.dwell_after_close, R | H))
+        .and_then(|b| b.jaw(ArmId::Needle, jaw.open, 0.0, R | H))
+        .and_then(|b| b.moves(ArmMask::GRIPPER, [&at_grasp[..], &retract[..]], R | H))
+        .unwrap();
+    TestPath { path: b.build() }
 }

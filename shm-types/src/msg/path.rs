@@ -329,3 +329,109 @@ pub fn validate_path<'a>(m: &'a Path, limits: Option<&RobotLimits>) -> Result<Va
         n_steps,
     })
 }
+
+/// Builds a [`Path`] step by step, refusing what does not fit the capacity.
+#[derive(Debug, Clone)]
+pub struct PathBuilder {
+    path: Path,
+}
+
+impl PathBuilder {
+    /// An empty path answering `request_id` in `scenario`.
+    pub fn new(path_id: u64, request_id: u64, scenario: &str) -> Self {
+        let mut path: Path = crate::msg::zeroed();
+        path.path_id = path_id;
+        path.request_id = request_id;
+        path.scenario = Text::from_str_truncated(scenario);
+        Self { path }
+    }
+
+    /// Stamps what the controller checks: its run id, the tick planned from, the robot hash.
+    pub fn for_controller(
+        mut self,
+        controller_run_id: u64,
+        planned_from_tick: u64,
+        robot_hash: u64,
+    ) -> Self {
+        self.path.controller_run_id = controller_run_id;
+        self.path.planned_from_tick = planned_from_tick;
+        self.path.robot_hash = robot_hash;
+        self
+    }
+
+    fn push_step(&mut self, step: Step) -> Result<()> {
+        let n = self.path.n_steps as usize;
+        let slot = self.path.steps.get_mut(n).ok_or(ShmError::Length {
+            field: Field::new("n_steps"),
+            len: n as u64 + 1,
+            max: MAX_STEPS as u64,
+        })?;
+        *slot = step;
+        self.path.n_steps += 1;
+        Ok(())
+    }
+
+    /// Appends a move of `arms` through `waypoints` (composite vectors of the arms in id
+    /// order, jaws included; the first is where the step starts).
+    pub fn moves<'a>(
+        &mut self,
+        arms: ArmMask,
+        waypoints: impl IntoIterator<Item = &'a [f64]>,
+        contacts: u32,
+    ) -> Result<&mut Self> {
+        let first = self.path.n_waypoints as usize;
+        let width = arms.composite_len();
+        let mut count = 0usize;
+        for w in waypoints {
+            let i = first + count;
+            let row = self.path.waypoints.get_mut(i).ok_or(ShmError::Length {
+                field: Field::new("n_waypoints"),
+                len: i as u64 + 1,
+                max: MAX_WAYPOINTS as u64,
+            })?;
+            if w.len() != width {
+                return Err(ShmError::Invalid {
+                    field: Field::at("waypoints[]", [i as u32, 0, 0]),
+                    reason: "width differs from the arms' composite",
+                });
+            }
+            row[..width].copy_from_slice(w);
+            count += 1;
+        }
+        // first + count <= MAX_WAYPOINTS here, so both fit in u32.
+        self.push_step(Step {
+            kind: StepKind::Move.tag(),
+            arm_mask: arms.bits(),
+            first: first as u32,
+            count: count as u32,
+            contacts,
+            ..Default::default()
+        })?;
+        self.path.n_waypoints = (first + count) as u32;
+        Ok(self)
+    }
+
+    /// Appends a jaw step.
+    pub fn jaw(
+        &mut self,
+        arm: ArmId,
+        target: f64,
+        dwell_s: f64,
+        contacts: u32,
+    ) -> Result<&mut Self> {
+        self.push_step(Step {
+            kind: StepKind::Jaw.tag(),
+            jaw_arm: u32::from(arm.tag()),
+            jaw_target: target,
+            dwell_s,
+            contacts,
+            ..Default::default()
+        })?;
+        Ok(self)
+    }
+
+    /// The path.
+    pub fn build(&self) -> Path {
+        self.path
+    }
+}
