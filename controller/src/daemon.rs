@@ -20,8 +20,8 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
 use shm_types::{
-    ArmState, Command, Event, Instance, NeedleHolder, RobotLimits, Text, Transport, TransportOptions, monotonic_ns, shutdown,
-    validate_command,
+    ArmState, Command, Event, Instance, NeedleHolder, RobotLimits, Text, Transport,
+    TransportOptions, monotonic_ns, shutdown, validate_command,
 };
 use sim_bridge::collision::World;
 use sim_bridge::metric::joint_limits;
@@ -29,7 +29,9 @@ use sim_bridge::plant::{Holder, KinematicPlant, KinematicPlantConfig};
 use sim_bridge::{Robot, SceneFile};
 
 use crate::accept::AcceptContext;
-use crate::core::{ControllerCore, CoreConfig, CoreEvent, ResetTarget, fault_code, tracking_tolerance};
+use crate::core::{
+    ControllerCore, CoreConfig, CoreEvent, ResetTarget, fault_code, tracking_tolerance,
+};
 use crate::error::{ControllerError, Result};
 use crate::prepare::{Prepared, PreparerSetup, Snapshot};
 use crate::rt::{RtReport, RtRequest};
@@ -90,30 +92,60 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
     let setup = cfg.scene.setup(&cfg.setup).map_err(world_err)?.clone();
     let robot = Robot::new(&setup);
     let robot_hash = robot.hash();
-    let scenarios: Vec<_> = cfg.scene.scenarios.iter().filter(|s| s.setup == setup.name).collect();
+    let scenarios: Vec<_> = cfg
+        .scene
+        .scenarios
+        .iter()
+        .filter(|s| s.setup == setup.name)
+        .collect();
     let start_name = match &cfg.scenario {
         Some(n) => n.clone(),
-        None if scenarios.iter().any(|s| s.name == cfg.scene.default_scenario) => cfg.scene.default_scenario.clone(),
-        None => scenarios.first().map(|s| s.name.clone()).ok_or(ControllerError::Config {
-            key: "setup",
-            reason: format!("setup {:?} has no scenario to start from", setup.name),
-        })?,
+        None if scenarios
+            .iter()
+            .any(|s| s.name == cfg.scene.default_scenario) =>
+        {
+            cfg.scene.default_scenario.clone()
+        }
+        None => scenarios
+            .first()
+            .map(|s| s.name.clone())
+            .ok_or(ControllerError::Config {
+                key: "setup",
+                reason: format!("setup {:?} has no scenario to start from", setup.name),
+            })?,
     };
     let start = cfg.scene.scenario(&start_name).map_err(world_err)?;
     if start.setup != setup.name {
         return Err(ControllerError::Config {
             key: "scenario",
-            reason: format!("scenario {start_name:?} belongs to setup {:?}, not {:?}", start.setup, setup.name),
+            reason: format!(
+                "scenario {start_name:?} belongs to setup {:?}, not {:?}",
+                start.setup, setup.name
+            ),
         });
     }
     if !(cfg.rate_hz.is_finite() && (10.0..=10_000.0).contains(&cfg.rate_hz)) {
-        return Err(ControllerError::Config { key: "rate_hz", reason: format!("{} is outside 10..=10000", cfg.rate_hz) });
+        return Err(ControllerError::Config {
+            key: "rate_hz",
+            reason: format!("{} is outside 10..=10000", cfg.rate_hz),
+        });
     }
     let limits = joint_limits(&setup);
-    let wire_limits = RobotLimits { min: [limits[0].min, limits[1].min], max: [limits[0].max, limits[1].max] };
-    let resets: Vec<ResetTarget> =
-        scenarios.iter().map(|s| ResetTarget { name: Text::from_str_truncated(&s.name), start: s.start_joints() }).collect();
-    let worlds: Vec<(String, World)> = scenarios.iter().map(|s| (s.name.clone(), World::new(&setup, &s.obstacles))).collect();
+    let wire_limits = RobotLimits {
+        min: [limits[0].min, limits[1].min],
+        max: [limits[0].max, limits[1].max],
+    };
+    let resets: Vec<ResetTarget> = scenarios
+        .iter()
+        .map(|s| ResetTarget {
+            name: Text::from_str_truncated(&s.name),
+            start: s.start_joints(),
+        })
+        .collect();
+    let worlds: Vec<(String, World)> = scenarios
+        .iter()
+        .map(|s| (s.name.clone(), World::new(&setup, &s.obstacles)))
+        .collect();
 
     let transport = Transport::open(&cfg.instance, "controller", TransportOptions::default())?;
     let run_id = transport.run_id();
@@ -121,7 +153,12 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
     let mut event_pub = transport.publisher::<Event>()?;
     let commands = transport.subscriber::<Command>(32)?;
 
-    let plant = KinematicPlant::new(&robot, start.start_joints(), setup.needle.held_by, cfg.plant);
+    let plant = KinematicPlant::new(
+        &robot,
+        start.start_joints(),
+        setup.needle.held_by,
+        cfg.plant,
+    );
     let core_cfg = CoreConfig {
         limits,
         tracking_tol: tracking_tolerance(&limits, cfg.plant.lag_s, cfg.plant.noise_std),
@@ -131,23 +168,44 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
 
     let period_ns = (1e9 / cfg.rate_hz).round() as u64;
     let dt = period_ns as f64 * 1e-9;
-    let (mut recorder, collector) = crate::timing::channel(period_ns, (cfg.rate_hz.round() as u64).max(1));
+    let (mut recorder, collector) =
+        crate::timing::channel(period_ns, (cfg.rate_hz.round() as u64).max(1));
     let rt_flags = Arc::new(AtomicU32::new(0));
-    let telemetry = crate::telemetry::spawn(cfg.instance.clone(), run_id, collector, period_ns, rt_flags.clone())
-        .map_err(|source| ControllerError::Io { context: "spawning telemetry", source })?;
+    let telemetry = crate::telemetry::spawn(
+        cfg.instance.clone(),
+        run_id,
+        collector,
+        period_ns,
+        rt_flags.clone(),
+    )
+    .map_err(|source| ControllerError::Io {
+        context: "spawning telemetry",
+        source,
+    })?;
     let shared = Arc::new(crate::supervisor::Shared::default());
-    let supervisor = crate::supervisor::spawn(cfg.instance.clone(), run_id, robot_hash, shared.clone())
-        .map_err(|source| ControllerError::Io { context: "spawning the supervisor", source })?;
+    let supervisor =
+        crate::supervisor::spawn(cfg.instance.clone(), run_id, robot_hash, shared.clone())
+            .map_err(|source| ControllerError::Io {
+                context: "spawning the supervisor",
+                source,
+            })?;
     let (link, preparer) = crate::prepare::spawn(PreparerSetup {
         instance: cfg.instance.clone(),
         run_id,
-        ctx: AcceptContext { robot_hash, run_id, limits: wire_limits },
+        ctx: AcceptContext {
+            robot_hash,
+            run_id,
+            limits: wire_limits,
+        },
         worlds,
         limits,
     })?;
     let heart = Arc::new(Heart::default());
-    let watchdog = Watchdog::start(heart.clone(), cfg.watchdog)
-        .map_err(|source| ControllerError::Io { context: "spawning the watchdog", source })?;
+    let watchdog =
+        Watchdog::start(heart.clone(), cfg.watchdog).map_err(|source| ControllerError::Io {
+            context: "spawning the watchdog",
+            source,
+        })?;
 
     let rt = match cfg.rt {
         Some(req) => {
@@ -156,7 +214,11 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
                 tracing::warn!("--rt: {line}");
             }
             if report.refusals().is_empty() {
-                tracing::info!(priority = req.priority, cpu = req.cpu, "real-time: SCHED_FIFO, mlockall and affinity in force");
+                tracing::info!(
+                    priority = req.priority,
+                    cpu = req.cpu,
+                    "real-time: SCHED_FIFO, mlockall and affinity in force"
+                );
             }
             rt_flags.store(report.flags(), Ordering::Relaxed);
             report
@@ -168,6 +230,8 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
         robot_hash = format!("{robot_hash:016x}"), run_id = format!("{run_id:016x}"), "controller running"
     );
 
+    let stall_ns = cfg.watchdog.as_nanos() as u64;
+    let mut stalls = 0u64;
     let mut ticker = Ticker::new(period_ns);
     let mut last_index: Option<u64> = None;
     loop {
@@ -181,6 +245,15 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
             heart.acknowledge();
             core.fault(fault_code::WATCHDOG, "watchdog: the loop stopped ticking");
         }
+        // A whole-process stall (SIGSTOP, a host freeze) stops the watchdog thread too; the
+        // loop sees it in its own wakeup lateness.
+        if tick.lateness_ns() > stall_ns {
+            stalls += 1;
+            core.fault(
+                fault_code::WATCHDOG,
+                "watchdog: the loop woke more than the bound late",
+            );
+        }
         core.set_planner_lost(shared.planner_lost.load(Ordering::Relaxed));
         // Commands.
         while let Ok(Some(c)) = commands.receive_copy() {
@@ -188,7 +261,10 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
                 Ok(v) => core.command(v.kind, c.command_id, v.scenario),
                 Err(e) => {
                     let mut detail = Text::default();
-                    let _ = core::fmt::Write::write_fmt(&mut detail, format_args!("invalid command: {e}"));
+                    let _ = core::fmt::Write::write_fmt(
+                        &mut detail,
+                        format_args!("invalid command: {e}"),
+                    );
                     core.reject(0, c.command_id, 100 + e.code(), &detail);
                 }
             }
@@ -200,11 +276,21 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
                     if let Err((program, r)) = core.offer(program, &setpoint) {
                         let mut detail = Text::default();
                         r.write_detail(&mut detail);
-                        core.reject(program.path.path_id, program.path.request_id, r.code(), &detail);
+                        core.reject(
+                            program.path.path_id,
+                            program.path.request_id,
+                            r.code(),
+                            &detail,
+                        );
                         let _ = link.spares.try_send(program);
                     }
                 }
-                Prepared::Rejected { path_id, request_id, code, detail } => core.reject(path_id, request_id, code, &detail),
+                Prepared::Rejected {
+                    path_id,
+                    request_id,
+                    code,
+                    detail,
+                } => core.reject(path_id, request_id, code, &detail),
             }
         }
         if let Some(spare) = core.take_spare() {
@@ -226,7 +312,12 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
             let _ = publish_event(&mut event_pub, e, tick.index);
         });
         shared.tick.store(tick.index, Ordering::Relaxed);
-        recorder.record(tick.woke_ns, tick.lateness_ns(), monotonic_ns().saturating_sub(t0), tick.missed);
+        recorder.record(
+            tick.woke_ns,
+            tick.lateness_ns(),
+            monotonic_ns().saturating_sub(t0),
+            tick.missed,
+        );
         if core.shutdown_complete() {
             break;
         }
@@ -240,14 +331,31 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
     link.stop.store(true, Ordering::Relaxed);
     shared.stop.store(true, Ordering::Relaxed);
     drop(watchdog);
-    let totals = telemetry.join().map_err(|_| ControllerError::Thread("telemetry"))??;
-    supervisor.join().map_err(|_| ControllerError::Thread("supervisor"))??;
+    let totals = telemetry
+        .join()
+        .map_err(|_| ControllerError::Thread("telemetry"))??;
+    supervisor
+        .join()
+        .map_err(|_| ControllerError::Thread("supervisor"))??;
     drop(link);
-    preparer.join().map_err(|_| ControllerError::Thread("preparer"))??;
-    Ok(ExitReport { final_mode, watchdog_trips: heart.trips(), rt, totals: Some(totals), events_dropped })
+    preparer
+        .join()
+        .map_err(|_| ControllerError::Thread("preparer"))??;
+    Ok(ExitReport {
+        final_mode,
+        watchdog_trips: heart.trips() + stalls,
+        rt,
+        totals: Some(totals),
+        events_dropped,
+    })
 }
 
-fn publish_state(p: &mut shm_types::Publisher<ArmState>, core: &ControllerCore, tick: u64, t_ns: u64) {
+fn publish_state(
+    p: &mut shm_types::Publisher<ArmState>,
+    core: &ControllerCore,
+    tick: u64,
+    t_ns: u64,
+) {
     let exec = core.executor();
     let sp = exec.setpoint();
     let m = core.measured();

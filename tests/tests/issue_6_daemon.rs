@@ -167,3 +167,21 @@ fn paths_execute_bad_paths_are_rejected_and_sigterm_mid_motion_brakes_first() {
     let left = leftover_files(&instance);
     assert!(left.is_empty(), "{left:#?}");
 }
+
+#[test]
+fn a_stalled_loop_faults_when_it_runs_again_and_exits_with_the_watchdog_code() {
+    let instance = unique_instance("ctl-stall");
+    let mut d = Daemon::spawn("controller", &instance, &[], None).unwrap();
+    let l = connect(&instance);
+    latest_state(&l);
+    d.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(500));
+    d.signal(libc::SIGCONT);
+    let e = wait_event(&l, EventKind::Fault, Duration::from_secs(5));
+    assert_eq!(e.reason, controller::core::fault_code::WATCHDOG);
+    let s = latest_state(&l);
+    assert_eq!(s.arms[0].operating_state, OperatingState::Fault.tag());
+    drop(l);
+    let (status, _) = d.stop(Duration::from_secs(5)).unwrap();
+    assert_eq!(status.code(), Some(6), "watchdog exit code");
+}
