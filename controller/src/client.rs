@@ -6,7 +6,9 @@
 
 use std::time::{Duration, Instant};
 
-use shm_types::{Command, CommandKind, Event, EventKind, Subscriber, Text, Transport, new_run_id, validate_event};
+use shm_types::{
+    Command, CommandKind, Event, EventKind, Subscriber, Text, Transport, new_run_id, validate_event,
+};
 
 use crate::error::{ControllerError, Result};
 
@@ -43,7 +45,11 @@ pub struct CommandClient {
 impl CommandClient {
     /// Opens the command publisher and an event subscriber on `t`.
     pub fn new(t: &Transport) -> Result<Self> {
-        Ok(Self { publisher: t.publisher()?, events: t.subscriber(256)?, client_id: new_run_id() })
+        Ok(Self {
+            publisher: t.publisher()?,
+            events: t.subscriber(256)?,
+            client_id: new_run_id(),
+        })
     }
 
     /// Sends `kind` (with `scenario` for a reset) and waits up to `timeout` for its
@@ -76,6 +82,9 @@ impl CommandClient {
             }
             std::thread::sleep(Duration::from_millis(1));
         }
-        Err(ControllerError::Timeout { what: "command acknowledgement", after: timeout })
+        Err(ControllerError::Timeout {
+            what: "command acknowledgement",
+            after: timeout,
+        })
     }
 }

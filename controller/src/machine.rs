@@ -299,7 +299,11 @@ mod tests {
                 m = at(M::Enabled);
                 m.offer_path().unwrap();
             }
-            assert_eq!(m.command(C::EStop), Ok(Action::BrakeEStop), "from {start:?}");
+            assert_eq!(
+                m.command(C::EStop),
+                Ok(Action::BrakeEStop),
+                "from {start:?}"
+            );
             assert_eq!(m.mode(), M::EStopped);
             assert_eq!(m.braking(), start == M::Busy);
             m.brake_done();

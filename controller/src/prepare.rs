@@ -98,7 +98,9 @@ pub fn spawn(setup: PreparerSetup) -> Result<(PreparerLink, JoinHandle<Result<()
     let empty: Path = shm_types::zeroed();
     for _ in 0..POOL {
         let p = Program::blank(&empty);
-        spare_tx.try_send(p).map_err(|_| ControllerError::Thread("preparer pool"))?;
+        spare_tx
+            .try_send(p)
+            .map_err(|_| ControllerError::Thread("preparer pool"))?;
     }
     let link = PreparerLink {
         verdicts: verdict_rx,
@@ -110,7 +112,10 @@ pub fn spawn(setup: PreparerSetup) -> Result<(PreparerLink, JoinHandle<Result<()
     let handle = std::thread::Builder::new()
         .name("preparer".into())
         .spawn(move || run(setup, verdict_tx, spare_rx, snap_rx, wanted, stop))
-        .map_err(|source| ControllerError::Io { context: "spawning the preparer", source })?;
+        .map_err(|source| ControllerError::Io {
+            context: "spawning the preparer",
+            source,
+        })?;
     Ok((link, handle))
 }
 
@@ -125,7 +130,10 @@ fn run(
     let t = Transport::open(
         &setup.instance,
         "controller_preparer",
-        TransportOptions { run_id: Some(setup.run_id), ..Default::default() },
+        TransportOptions {
+            run_id: Some(setup.run_id),
+            ..Default::default()
+        },
     )?;
     let paths = t.subscriber::<Path>(4)?;
     let mut path: Box<Path> = Box::new(shm_types::zeroed());
@@ -144,8 +152,18 @@ fn run(
             Err(r) => {
                 let mut detail = Text::default();
                 r.write_detail(&mut detail);
-                tracing::warn!(path_id = path.path_id, reason = r.name(), detail = detail.display(), "path rejected");
-                Prepared::Rejected { path_id: path.path_id, request_id: path.request_id, code: r.code(), detail }
+                tracing::warn!(
+                    path_id = path.path_id,
+                    reason = r.name(),
+                    detail = detail.display(),
+                    "path rejected"
+                );
+                Prepared::Rejected {
+                    path_id: path.path_id,
+                    request_id: path.request_id,
+                    code: r.code(),
+                    detail,
+                }
             }
         };
         if verdicts.send(msg).is_err() {
@@ -190,9 +208,14 @@ fn prepare(
         }));
     };
     check_corridor(&vp, world, &snap.setpoint, snap.placement)?;
-    let mut program = spares.recv_timeout(Duration::from_secs(1)).map_err(|_| Rejection::Pending)?;
+    let mut program = spares
+        .recv_timeout(Duration::from_secs(1))
+        .map_err(|_| Rejection::Pending)?;
     if let Err((step, e)) = program.fill(path, &vp, &setup.limits, &snap.setpoint) {
-        return Err(Rejection::Trajectory { step, reason: e.to_string() });
+        return Err(Rejection::Trajectory {
+            step,
+            reason: e.to_string(),
+        });
     }
     Ok((program, snap.setpoint))
 }

@@ -49,36 +49,48 @@ pub fn spawn(
     nominal_period_ns: u64,
     rt_flags: Arc<AtomicU32>,
 ) -> std::io::Result<JoinHandle<crate::error::Result<Totals>>> {
-    std::thread::Builder::new().name("telemetry".into()).spawn(move || {
-        // iceoryx2 ports are not Send: this thread opens its own node.
-        let t = Transport::open(&instance, "controller_telemetry", TransportOptions { run_id: Some(run_id), ..Default::default() })?;
-        let mut publisher = t.publisher::<LoopStats>()?;
-        let mut totals = Totals { window: Box::new(Window::new()), published: 0 };
-        loop {
-            match collector.full.recv_timeout(Duration::from_millis(100)) {
-                Ok(mut w) => {
-                    totals.window.add(&w);
-                    let tot = &totals.window;
-                    publisher.publish_with(|m| {
-                        m.window_ticks = w.ticks;
-                        m.total_ticks = tot.ticks;
-                        m.window_missed = w.missed;
-                        m.total_missed = tot.missed;
-                        m.total_overruns = tot.overruns;
-                        m.nominal_period_ns = nominal_period_ns;
-                        m.period_ns = percentiles(&w.period);
-                        m.lateness_ns = percentiles(&w.lateness);
-                        m.compute_ns = percentiles(&w.compute);
-                        m.rt_flags = rt_flags.load(Ordering::Relaxed);
-                    })?;
-                    totals.published += 1;
-                    w.clear();
-                    // The recorder may be gone at shutdown; the window is then simply dropped.
-                    let _ = collector.spares.try_send(w);
+    std::thread::Builder::new()
+        .name("telemetry".into())
+        .spawn(move || {
+            // iceoryx2 ports are not Send: this thread opens its own node.
+            let t = Transport::open(
+                &instance,
+                "controller_telemetry",
+                TransportOptions {
+                    run_id: Some(run_id),
+                    ..Default::default()
+                },
+            )?;
+            let mut publisher = t.publisher::<LoopStats>()?;
+            let mut totals = Totals {
+                window: Box::new(Window::new()),
+                published: 0,
+            };
+            loop {
+                match collector.full.recv_timeout(Duration::from_millis(100)) {
+                    Ok(mut w) => {
+                        totals.window.add(&w);
+                        let tot = &totals.window;
+                        publisher.publish_with(|m| {
+                            m.window_ticks = w.ticks;
+                            m.total_ticks = tot.ticks;
+                            m.window_missed = w.missed;
+                            m.total_missed = tot.missed;
+                            m.total_overruns = tot.overruns;
+                            m.nominal_period_ns = nominal_period_ns;
+                            m.period_ns = percentiles(&w.period);
+                            m.lateness_ns = percentiles(&w.lateness);
+                            m.compute_ns = percentiles(&w.compute);
+                            m.rt_flags = rt_flags.load(Ordering::Relaxed);
+                        })?;
+                        totals.published += 1;
+                        w.clear();
+                        // The recorder may be gone at shutdown; the window is then simply dropped.
+                        let _ = collector.spares.try_send(w);
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return Ok(totals),
                 }
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return Ok(totals),
             }
-        }
-    })
+        })
 }
