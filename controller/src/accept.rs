@@ -22,9 +22,13 @@ use crate::machine::Refusal;
 
 /// How far a path's start may lie from the current setpoint (rad or m, per joint).
 pub const START_TOLERANCE: f64 = 1e-6;
-/// Joint-space resolution of the corridor check, in the weighted metric. States between two
-/// samples are covered by inflating with the Cartesian bound of `delta + resolution / 2`.
-pub const CORRIDOR_RESOLUTION: f64 = 0.01;
+/// Joint-space resolution of the corridor check, in the weighted metric (the planner's).
+pub const CORRIDOR_RESOLUTION: f64 = 0.001;
+/// How far the executed trajectory may leave the polyline, in the weighted metric. The
+/// executor runs every segment as a straight line (`motion::Line`), so it is zero: the
+/// check covers the executed swept volume exactly, plus the sampling gap. (The planner
+/// inflates by the description's corridor `delta` as well, so its paths pass with margin.)
+pub const EXECUTED_DEVIATION: f64 = 0.0;
 
 /// Why a path was refused. `code()` goes into `Event::reason`, the detail into `Event::detail`.
 #[derive(Debug, Clone, PartialEq)]
@@ -234,7 +238,8 @@ fn weighted(weights: &[f64; 5], a: &Joints2, b: &Joints2) -> f64 {
 
 /// Checks the corridor of every step: each straight joint segment sampled at
 /// [`CORRIDOR_RESOLUTION`], the moving arms inflated by the Cartesian bound of
-/// `delta + resolution / 2`, the needle following the jaws.
+/// `EXECUTED_DEVIATION + resolution / 2` (every point of the segment lies within half a
+/// step of a sample), the needle following the jaws.
 ///
 /// # Returns
 /// The number of states checked.
@@ -247,7 +252,7 @@ pub fn check_corridor(
     let setup = &world.robot.setup;
     let weights = setup.corridor.joint_weights;
     let res = CORRIDOR_RESOLUTION;
-    let bound = |arm: ArmId| cartesian_bound(setup, arm, setup.corridor.delta + 0.5 * res);
+    let bound = |arm: ArmId| cartesian_bound(setup, arm, EXECUTED_DEVIATION + 0.5 * res);
     let mut checker = MotionChecker::new(world, *setpoint, placement.holder, placement);
     let mut q = *setpoint;
     let collide = |si: usize, c: sim_bridge::motion_check::MotionCollision| Rejection::Collision {

@@ -171,6 +171,12 @@ fn a_handoff_path_executes_within_limits_on_the_polyline_without_contact() {
     let r = rig();
     let mut core = core(&r, KinematicPlantConfig::default());
     let b = handoff_path(&r, 1);
+    // The acceptance check passes it: continuity and the corridor with the needle tracked.
+    let vp = validate_path(&b.path, None).unwrap();
+    check_continuity(&vp, &r.start).unwrap();
+    let placement = sim_bridge::needle::NeedleModel::new(&r.robot.setup.needle).initial_placement();
+    let checked = check_corridor(&vp, &r.world, &r.start, placement).unwrap();
+    assert!(checked > 100, "{checked} states checked");
     let prog = b.program(&r, &r.start);
     let duration = prog.duration;
     core.offer(prog, &r.start).unwrap();
