@@ -49,4 +49,40 @@ pub enum PlannerError {
     /// The world model refused a request (unknown scenario, IK failure, ...).
     #[error("world model: {0}")]
     World(#[from] sim_bridge::Error),
+    /// A plan does not fit the wire capacity of a `Path`.
+    #[error("the plan has {steps} steps and {waypoints} waypoints, beyond the Path capacity")]
+    PathTooLong {
+        /// Steps in the plan.
+        steps: usize,
+        /// Waypoints in the plan.
+        waypoints: usize,
+    },
+    /// The controller's program timing refused a plan.
+    #[error("timing the plan: {reason}")]
+    Timing {
+        /// What the executor said.
+        reason: String,
+    },
+    /// The wire contract or the transport failed.
+    #[error("transport: {0}")]
+    Transport(#[from] shm_types::ShmError),
+    /// The daemon configuration is invalid.
+    #[error("config {key}: {reason}")]
+    Config {
+        /// The key (`budget.wall_ms`, `scene`, ...).
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Talking to the controller failed.
+    #[error("controller: {0}")]
+    Controller(String),
+    /// Nothing answered in time.
+    #[error("no {what} within {after_ms} ms")]
+    Timeout {
+        /// What was awaited.
+        what: &'static str,
+        /// The timeout.
+        after_ms: u64,
+    },
 }

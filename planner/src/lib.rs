@@ -18,8 +18,16 @@
 //! can act on. See `docs/planner.md` for the measured figures.
 pub mod bench;
 pub mod bench_geometry;
+pub mod daemon;
+pub mod daemon_client;
+pub mod daemon_config;
+pub mod daemon_path;
+pub mod daemon_task;
 pub mod error;
+pub mod handoff;
+pub mod handoff_pose;
 pub mod kdtree;
+pub mod leg;
 pub mod options;
 pub mod rrt;
 pub mod simplify;

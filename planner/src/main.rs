@@ -1,4 +1,4 @@
-//! `planner`: the planner's command line (`bench`, `bench-suite`; the daemon comes later).
+//! `planner`: the planner's command line (`run`, `request`, `bench`, `bench-suite`).
 use clap::{Parser, Subcommand};
 
 mod cli;
@@ -20,6 +20,10 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Run the whole fixture suite and print a table beside OMPL's numbers.
     BenchSuite(cli::bench_suite::SuiteArgs),
+    /// The planner daemon: plans requests and sends paths to the controller.
+    Run(cli::run::RunArgs),
+    /// Ask the running planner for a task and wait for its execution.
+    Request(cli::request::RequestArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -27,5 +31,10 @@ fn main() -> anyhow::Result<()> {
     match cli.command {
         Command::Bench(a) => cli::bench::run(&a),
         Command::BenchSuite(a) => cli::bench_suite::run(&a),
+        Command::Run(a) => cli::run::run(&a),
+        Command::Request(a) => {
+            let code = cli::request::run(&a)?;
+            std::process::exit(code)
+        }
     }
 }

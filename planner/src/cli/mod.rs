@@ -1,3 +1,5 @@
 //! One module per subcommand.
 pub mod bench;
 pub mod bench_suite;
+pub mod request;
+pub mod run;
