@@ -205,6 +205,7 @@ impl PlannerClient {
             return Ok(rep);
         }
         let mut close: Option<usize> = None;
+        let mut accepted = false;
         loop {
             self.pump_states()?;
             if rep.path.is_none() {
@@ -217,8 +218,18 @@ impl PlannerClient {
             }
             let mut done = false;
             while let Some(e) = self.events.receive_copy()? {
-                if e.request_id != request_id {
+                // The controller emits the last StepFinished and the PathFinished after it
+                // let go of the program, without the ids: while our path runs, they are ours.
+                let anonymous_end = e.request_id == 0
+                    && e.path_id == 0
+                    && accepted
+                    && (e.kind == EventKind::StepFinished.tag()
+                        || e.kind == EventKind::PathFinished.tag());
+                if e.request_id != request_id && !anonymous_end {
                     continue;
+                }
+                if e.kind == EventKind::PathAccepted.tag() {
+                    accepted = true;
                 }
                 let Ok(v) = validate_event(&e) else { continue };
                 rep.events.push(e);
