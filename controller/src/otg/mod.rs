@@ -20,12 +20,16 @@
 //! - [`brake`]: the brake pre-phase.
 //! - [`sync`]: validation, synchronization, [`Trajectory`].
 //! - [`online`]: the per-cycle [`Otg`] interface.
+//! - [`waypoints`]: trajectories through waypoints inside a corridor; [`blend`]: their
+//!   corner blends; [`path_timer`]: executing them with braking along the path.
 //! - [`eval`]: fixture-format evaluation and the re-plan loop (not real-time; allocates).
 
+pub mod blend;
 pub mod brake;
 pub mod eval;
 pub mod family;
 pub mod online;
+pub mod path_timer;
 pub mod profile;
 pub mod roots;
 pub mod step1;
@@ -33,10 +37,13 @@ pub mod step2;
 pub mod sync;
 pub mod transfer;
 pub mod types;
+pub mod waypoints;
 
 pub use online::{Otg, Output};
+pub use path_timer::{PathPhase, PathTimer};
 pub use profile::{Profile, Pva};
 pub use sync::{MAX_DURATION, Trajectory, calculate, validate};
 pub use types::{
     Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError, PositionLimits, Status,
 };
+pub use waypoints::{MAX_WAYPOINTS, WaypointInput, WaypointTrajectory};

@@ -1,0 +1,138 @@
+//! Corner blends of a waypoint path: a jerk-limited transfer of the joint velocity vector
+//! from `v·e1` (along the incoming segment) to `v·e2` (along the outgoing one), and the
+//! corridor deviation it causes.
+//!
+//! # Behavior
+//! The joint velocity during a blend of duration `T` is `u(τ) = v·e1 + φ(τ)·v·(e2 − e1)`,
+//! where the *blend fraction* φ rises from 0 to 1 with the time-optimal rest-to-rest
+//! velocity transfer of a scalar (jerk +J, coast, −J). So per joint:
+//! - velocity is a convex combination of the two segment velocities: within vmax whenever
+//!   both are;
+//! - acceleration is `φ'·v·Δe_k` and jerk `φ''·v·Δe_k`, so choosing φ's limits as
+//!   `A = amax_k/(v|Δe_k|)` and `J = jmax_k/(v|Δe_k|)` (minimum over k) keeps every joint
+//!   within its limits exactly.
+//!
+//! The transfer is point-symmetric, so `∫₀ᵀ φ = T/2`: a blend started `v·T/2` before the
+//! corner on the incoming segment ends exactly `v·T/2` after it on the outgoing one, at
+//! velocity `v·e2` and zero acceleration. Relative to the corner `c`, the blend position is
+//! `c + v·((τ − r(τ) − T/2)·e1 + r(τ)·e2)` with `r = ∫φ`: a planar curve in the cone
+//! between the two segments, so its distance to the polyline is a 2-D problem once the
+//! weighted Gram matrix of `e1, e2` is known.
+
+use super::profile::Profile;
+use super::transfer::transfer;
+
+/// Number of samples over one blend for the deviation bound.
+pub const DEVIATION_SAMPLES: usize = 65;
+
+/// The weighted geometry of one corner: Gram matrix of `W·e1`, `W·e2` and the segment
+/// lengths (Euclidean, the unit of the path parameter).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CornerGeometry {
+    /// |W e1|².
+    pub g11: f64,
+    /// (W e1)·(W e2).
+    pub g12: f64,
+    /// |W e2|².
+    pub g22: f64,
+    /// Length of the incoming segment.
+    pub len_in: f64,
+    /// Length of the outgoing segment.
+    pub len_out: f64,
+}
+
+/// The blend fraction φ as a 1-D profile: position r = ∫φ, velocity φ, acceleration φ'.
+/// `a_lim`, `j_lim` are φ's limits (per second² and per second³).
+///
+/// # Returns
+/// The profile from (0, 0, 0) to (T/2, 1, 0); its duration is T.
+pub fn fraction_profile(a_lim: f64, j_lim: f64) -> Profile {
+    let tr = transfer(0.0, 0.0, 1.0, j_lim, a_lim);
+    let mut p = Profile::default();
+    // Three pushes into an empty profile of capacity 10 cannot exhaust it.
+    let _ = p.push(tr.j, tr.t[0]);
+    let _ = p.push(0.0, tr.t[1]);
+    let _ = p.push(-tr.j, tr.t[2]);
+    p
+}
+
+/// Weighted distance of the planar point `x·e1 + y·e2` (relative to the corner, x ≤ 0 ≤ y)
+/// to the union of the incoming segment {t·e1, t ∈ [−len_in, 0]} and the outgoing segment
+/// {t·e2, t ∈ [0, len_out]}.
+#[inline]
+pub fn planar_distance(g: &CornerGeometry, x: f64, y: f64) -> f64 {
+    // Incoming segment: minimize |(x − t) f1 + y f2|² over t.
+    let t1 = if g.g11 > 0.0 {
+        (x + y * g.g12 / g.g11).clamp(-g.len_in, 0.0)
+    } else {
+        x
+    };
+    let dx = x - t1;
+    let d1 = dx * dx * g.g11 + 2.0 * dx * y * g.g12 + y * y * g.g22;
+    // Outgoing segment: minimize |x f1 + (y − t) f2|² over t.
+    let t2 = if g.g22 > 0.0 {
+        (y + x * g.g12 / g.g22).clamp(0.0, g.len_out)
+    } else {
+        y
+    };
+    let dy = y - t2;
+    let d2 = x * x * g.g11 + 2.0 * x * dy * g.g12 + dy * dy * g.g22;
+    d1.min(d2).max(0.0).sqrt()
+}
+
+/// An upper bound of the weighted corridor deviation of the blend with speed `v` and
+/// fraction profile `phi`.
+///
+/// # Behavior
+/// Samples [`DEVIATION_SAMPLES`] equally spaced times over the blend and adds the Lipschitz
+/// margin `|u|_w,max · h/2`: the distance to a fixed set is 1-Lipschitz in the position, and
+/// the weighted speed during the blend is at most `v·max(|W e1|, |W e2|)` (a convex
+/// combination), so no point between two samples can be farther than this bound.
+pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
+    let t_b = phi.duration();
+    if v <= 0.0 || t_b <= 0.0 {
+        return 0.0;
+    }
+    let h = t_b / (DEVIATION_SAMPLES - 1) as f64;
+    let mut worst: f64 = 0.0;
+    for i in 0..DEVIATION_SAMPLES {
+        let tau = i as f64 * h;
+        let r = phi.at(tau).p;
+        let x = v * (tau - r - 0.5 * t_b);
+        let y = v * r;
+        worst = worst.max(planar_distance(g, x.min(0.0), y.max(0.0)));
+    }
+    let speed = v * g.g11.max(g.g22).sqrt();
+    worst + speed * h * 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fraction_profile_ends_at_one_with_half_its_duration_travelled() {
+        for (a, j) in [(2.0, 10.0), (50.0, 10.0), (0.3, 100.0)] {
+            let p = fraction_profile(a, j);
+            let end = p.last();
+            assert!((end.v - 1.0).abs() < 1e-12);
+            assert!(end.a.abs() < 1e-12);
+            assert!((end.p - p.duration() / 2.0).abs() < 1e-12 * p.duration().max(1.0));
+        }
+    }
+
+    #[test]
+    fn a_point_on_a_segment_has_zero_distance_and_off_it_the_perpendicular_one() {
+        // Right angle, unit weights.
+        let g = CornerGeometry {
+            g11: 1.0,
+            g12: 0.0,
+            g22: 1.0,
+            len_in: 1.0,
+            len_out: 1.0,
+        };
+        assert!(planar_distance(&g, -0.5, 0.0) < 1e-15);
+        assert!(planar_distance(&g, 0.0, 0.5) < 1e-15);
+        assert!((planar_distance(&g, -0.1, 0.3) - 0.1).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,640 @@
+//! Waypoint sequences: one jerk-limited trajectory through a polyline of waypoints, from rest
+//! at the first to rest at the last, that does not stop at the waypoints and stays inside the
+//! corridor δ of the polyline.
+//!
+//! # Behavior
+//! The trajectory alternates two kinds of pieces (see docs/otg.md, "Waypoint sequences"):
+//! - a **line piece** on each segment: a 1-D time-optimal jerk-limited profile of the
+//!   arc length along the segment (computed with [`calculate`] on one joint) from the entry
+//!   speed to the exit speed, both with zero acceleration. It never leaves the segment.
+//! - a **blend** at each interior waypoint whose corner speed `v` is positive: the joint
+//!   velocity goes from `v·e_in` to `v·e_out` with a jerk-limited blend fraction
+//!   ([`super::blend`]). Only blends deviate from the polyline.
+//!
+//! Corner speeds are the largest that (1) keep every joint within vmax on both segments,
+//! (2) keep the blend's corridor deviation bound within δ (bisection on a verified bound),
+//! (3) leave each segment long enough for its line piece to change speed monotonically.
+//! A corner that cannot be passed at any positive speed (for example an exact reversal on
+//! a very short segment) gets speed 0: the path stops exactly on that waypoint.
+//!
+//! **Corridor norm.** The deviation of a joint position q from the polyline is the weighted
+//! joint-space distance `min over polyline points p of sqrt(Σ_k (w_k (q_k − p_k))²)` with the
+//! input's `weights` w (sim-bridge's `Corridor::joint_weights`; all ones gives the Euclidean
+//! norm). [`WaypointTrajectory::max_deviation`] is an upper bound of it, computed by dense
+//! sampling of every blend plus a Lipschitz margin (see [`super::blend::deviation_bound`]).
+//!
+//! **Braking reserve.** Every piece is planned with `(1 − brake_reserve)·amax` and
+//! `(1 − brake_reserve)·jmax` (velocity at full vmax). The reserve is what lets
+//! [`super::path_timer::PathTimer`] brake along the path by time-scaling within the limits.
+//!
+//! # Performance
+//! Planning allocates nothing; its cost is dominated by the corner-speed bisection (see
+//! docs/otg.md for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
+//! binary search over the pieces plus one cubic per joint.
+
+use super::blend::{CornerGeometry, deviation_bound, fraction_profile};
+use super::profile::{Profile, Pva};
+use super::sync::{Trajectory, calculate};
+use super::types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError};
+
+/// Capacity of a waypoint sequence.
+pub const MAX_WAYPOINTS: usize = 256;
+/// Capacity of pieces: one line per segment and one blend per interior waypoint.
+pub const MAX_PIECES: usize = 2 * MAX_WAYPOINTS;
+
+/// Bisection steps for a corner speed (relative resolution 2^-40).
+const SPEED_BISECTIONS: usize = 40;
+/// Factor by which a corner speed shrinks while a segment is too short for its line piece.
+const SHRINK: f64 = 0.97;
+/// Passes of the shrinking loop before the remaining offending corners are set to rest.
+const SHRINK_PASSES: usize = 400;
+
+/// The input of a waypoint sequence (fixed capacity, `Copy`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WaypointInput {
+    /// Number of joints, 1..=[`MAX_DOFS`].
+    pub dofs: usize,
+    /// Number of waypoints, 1..=[`MAX_WAYPOINTS`] (consecutive duplicates are allowed).
+    pub count: usize,
+    /// The waypoints; the trajectory starts at rest at `waypoints[0]` and ends at rest at
+    /// `waypoints[count − 1]`.
+    pub waypoints: [Joints; MAX_WAYPOINTS],
+    /// Per-joint limits (symmetric).
+    pub limits: Limits,
+    /// Corridor tolerance δ in the weighted norm (see the module docs), ≥ 0.
+    pub delta: f64,
+    /// Corridor weights w_k ≥ 0 of the norm `sqrt(Σ (w_k Δq_k)²)`.
+    pub weights: Joints,
+    /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
+    /// [0.01, 0.9]. Larger is a quicker path brake and a slower nominal trajectory.
+    pub brake_reserve: f64,
+}
+
+impl Default for WaypointInput {
+    fn default() -> Self {
+        WaypointInput {
+            dofs: 0,
+            count: 0,
+            waypoints: [[0.0; MAX_DOFS]; MAX_WAYPOINTS],
+            limits: Limits::default(),
+            delta: 0.0,
+            weights: [1.0; MAX_DOFS],
+            brake_reserve: 0.2,
+        }
+    }
+}
+
+/// One piece: `q(τ) = start + τ·lin + r(τ)·dir` for τ in [0, duration], where r is the
+/// piece's 1-D profile (arc length for a line, the integrated blend fraction for a blend).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Piece {
+    t0: f64,
+    start: Joints,
+    lin: Joints,
+    dir: Joints,
+    profile: Profile,
+}
+
+impl Default for Piece {
+    fn default() -> Self {
+        Piece {
+            t0: 0.0,
+            start: [0.0; MAX_DOFS],
+            lin: [0.0; MAX_DOFS],
+            dir: [0.0; MAX_DOFS],
+            profile: Profile::default(),
+        }
+    }
+}
+
+/// A trajectory through waypoints (fixed capacity, about 360 KB: keep it in a `Box` or a
+/// static when the stack is small).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaypointTrajectory {
+    dofs: usize,
+    n: usize,
+    pieces: [Piece; MAX_PIECES],
+    duration: f64,
+    end: Joints,
+    max_deviation: f64,
+    /// Largest |q'|, |q''|, |q'''| per joint over the whole trajectory.
+    peak: [Joints; 3],
+    limits: Limits,
+    corner_speeds: [f64; MAX_WAYPOINTS],
+    corners: usize,
+    stops: usize,
+}
+
+impl Default for WaypointTrajectory {
+    fn default() -> Self {
+        WaypointTrajectory {
+            dofs: 0,
+            n: 0,
+            pieces: [Piece::default(); MAX_PIECES],
+            duration: 0.0,
+            end: [0.0; MAX_DOFS],
+            max_deviation: 0.0,
+            peak: [[0.0; MAX_DOFS]; 3],
+            limits: Limits::default(),
+            corner_speeds: [0.0; MAX_WAYPOINTS],
+            corners: 0,
+            stops: 0,
+        }
+    }
+}
+
+/// Scalar (path-parameter) limits of a unit direction: each joint's limit over its share.
+fn scalar_limits(dofs: usize, e: &Joints, l: &Limits, scale: f64) -> [f64; 3] {
+    let mut out = [f64::INFINITY; 3];
+    for k in 0..dofs {
+        let d = e[k].abs();
+        if d > 0.0 {
+            out[0] = out[0].min(l.max_velocity[k] / d);
+            out[1] = out[1].min(scale * l.max_acceleration[k] / d);
+            out[2] = out[2].min(scale * l.max_jerk[k] / d);
+        }
+    }
+    out
+}
+
+/// Duration of the time-optimal velocity change by `dv` (zero acceleration at both ends).
+fn transfer_time(dv: f64, a: f64, j: f64) -> f64 {
+    let dv = dv.abs();
+    if dv <= 0.0 {
+        0.0
+    } else if dv >= a * a / j {
+        dv / a + a / j
+    } else {
+        2.0 * (dv / j).sqrt()
+    }
+}
+
+/// Shortest distance over which the speed changes from `va` to `vb` (by symmetry of the
+/// transfer its mean speed is the mean of the two).
+fn min_distance(va: f64, vb: f64, a: f64, j: f64) -> f64 {
+    0.5 * (va + vb) * transfer_time(vb - va, a, j)
+}
+
+/// Per-corner data used during planning.
+#[derive(Clone, Copy, Default)]
+struct Corner {
+    /// φ's limits per unit corner speed: A = a0 / v, J = j0 / v.
+    a0: f64,
+    j0: f64,
+    geom: CornerGeometry,
+    /// Velocity cap (both segments).
+    vcap: f64,
+}
+
+impl Corner {
+    fn phi(&self, v: f64) -> Profile {
+        fraction_profile(self.a0 / v, self.j0 / v)
+    }
+    /// Half-length of the blend along each segment.
+    fn half_length(&self, v: f64) -> f64 {
+        if v <= 0.0 || !self.a0.is_finite() {
+            return 0.0;
+        }
+        0.5 * v * transfer_time(1.0, self.a0 / v, self.j0 / v)
+    }
+    fn deviation(&self, v: f64) -> f64 {
+        if v <= 0.0 || !self.a0.is_finite() {
+            return 0.0;
+        }
+        deviation_bound(&self.geom, v, &self.phi(v))
+    }
+}
+
+fn invalid(index: usize, joint: usize, field: Field, value: f64) -> OtgError {
+    OtgError::InvalidPath {
+        index,
+        joint,
+        field,
+        value,
+    }
+}
+
+/// Validates a waypoint input.
+pub fn validate_waypoints(input: &WaypointInput) -> Result<(), OtgError> {
+    if input.dofs == 0 || input.dofs > MAX_DOFS {
+        return Err(OtgError::DofsOutOfRange {
+            dofs: input.dofs,
+            max: MAX_DOFS,
+        });
+    }
+    if input.count > MAX_WAYPOINTS {
+        return Err(OtgError::TooManyWaypoints {
+            count: input.count,
+            max: MAX_WAYPOINTS,
+        });
+    }
+    if input.count == 0 {
+        return Err(invalid(0, 0, Field::Waypoint, 0.0));
+    }
+    for (i, w) in input.waypoints[..input.count].iter().enumerate() {
+        for (k, &x) in w[..input.dofs].iter().enumerate() {
+            if !x.is_finite() {
+                return Err(invalid(i, k, Field::Waypoint, x));
+            }
+        }
+    }
+    let l = &input.limits;
+    for k in 0..input.dofs {
+        for (f, x) in [
+            (Field::MaxVelocity, l.max_velocity[k]),
+            (Field::MaxAcceleration, l.max_acceleration[k]),
+            (Field::MaxJerk, l.max_jerk[k]),
+        ] {
+            if !x.is_finite() {
+                return Err(OtgError::NotFinite {
+                    joint: k,
+                    field: f,
+                    value: x,
+                });
+            }
+            if x <= 0.0 {
+                return Err(OtgError::NonPositiveLimit {
+                    joint: k,
+                    field: f,
+                    value: x,
+                });
+            }
+        }
+        let w = input.weights[k];
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(invalid(0, k, Field::Tolerance, w));
+        }
+    }
+    if !(input.delta.is_finite() && input.delta >= 0.0) {
+        return Err(invalid(0, 0, Field::Tolerance, input.delta));
+    }
+    if !(input.brake_reserve.is_finite() && (0.01..=0.9).contains(&input.brake_reserve)) {
+        return Err(invalid(0, 0, Field::Tolerance, input.brake_reserve));
+    }
+    Ok(())
+}
+
+/// Unit direction and length of `b − a` over the first `dofs` joints.
+fn direction(dofs: usize, a: &Joints, b: &Joints) -> (Joints, f64) {
+    let mut e = [0.0; MAX_DOFS];
+    let mut len2 = 0.0;
+    for k in 0..dofs {
+        e[k] = b[k] - a[k];
+        len2 += e[k] * e[k];
+    }
+    let len = len2.sqrt();
+    if len > 0.0 {
+        for x in e[..dofs].iter_mut() {
+            *x /= len;
+        }
+    }
+    (e, len)
+}
+
+/// Largest |v|, |a|, |j| of a 1-D profile over its duration.
+fn profile_peaks(p: &Profile) -> [f64; 3] {
+    let mut out = [p.first().v.abs(), p.first().a.abs(), 0.0];
+    for i in 0..p.len() {
+        if let Some((_, d, j, s)) = p.segment(i) {
+            let e = s.advance(j, d);
+            out[0] = out[0].max(e.v.abs());
+            out[1] = out[1].max(s.a.abs()).max(e.a.abs());
+            out[2] = out[2].max(j.abs());
+            if j != 0.0 {
+                let t = -s.a / j;
+                if t > 0.0 && t < d {
+                    out[0] = out[0].max(s.advance(j, t).v.abs());
+                }
+            }
+        }
+    }
+    out
+}
+
+impl WaypointTrajectory {
+    /// Plans the trajectory through `input`'s waypoints into `out`.
+    ///
+    /// # Returns
+    /// `Ok(())`, or an [`OtgError`] for invalid input (or [`OtgError::Internal`] if a line
+    /// piece could not be built, which the tests cover never happening).
+    ///
+    /// # Performance
+    /// No allocation. Not for the real-time tick: about a millisecond for 40 waypoints
+    /// (docs/otg.md has the measured figure).
+    pub fn plan(input: &WaypointInput, out: &mut WaypointTrajectory) -> Result<(), OtgError> {
+        validate_waypoints(input)?;
+        let dofs = input.dofs;
+        let alpha = 1.0 - input.brake_reserve;
+        // Distinct consecutive points only (zero-length segments carry no direction).
+        let mut pts = [0usize; MAX_WAYPOINTS];
+        let mut np = 0;
+        for i in 0..input.count {
+            if np == 0
+                || direction(dofs, &input.waypoints[pts[np - 1]], &input.waypoints[i]).1 > 0.0
+            {
+                pts[np] = i;
+                np += 1;
+            }
+        }
+        out.dofs = dofs;
+        out.n = 0;
+        out.duration = 0.0;
+        out.max_deviation = 0.0;
+        out.peak = [[0.0; MAX_DOFS]; 3];
+        out.limits = input.limits;
+        out.corners = np.saturating_sub(2);
+        out.stops = 0;
+        out.end = input.waypoints[input.count - 1];
+        let nseg = np - 1;
+        // Segment directions, lengths and scalar limits.
+        let mut dir = [[0.0; MAX_DOFS]; MAX_WAYPOINTS];
+        let mut len = [0.0; MAX_WAYPOINTS];
+        let mut slim = [[0.0; 3]; MAX_WAYPOINTS];
+        for i in 0..nseg {
+            let (e, l) = direction(dofs, &input.waypoints[pts[i]], &input.waypoints[pts[i + 1]]);
+            dir[i] = e;
+            len[i] = l;
+            slim[i] = scalar_limits(dofs, &e, &input.limits, alpha);
+        }
+        // Corner c sits between segment c and c + 1 (waypoint pts[c + 1]).
+        let mut corner = [Corner::default(); MAX_WAYPOINTS];
+        let mut speed = [0.0; MAX_WAYPOINTS];
+        for c in 0..out.corners {
+            let (e1, e2) = (&dir[c], &dir[c + 1]);
+            let mut a0 = f64::INFINITY;
+            let mut j0 = f64::INFINITY;
+            let (mut g11, mut g12, mut g22) = (0.0, 0.0, 0.0);
+            for k in 0..dofs {
+                let de = (e2[k] - e1[k]).abs();
+                if de > 0.0 {
+                    a0 = a0.min(alpha * input.limits.max_acceleration[k] / de);
+                    j0 = j0.min(alpha * input.limits.max_jerk[k] / de);
+                }
+                let w2 = input.weights[k] * input.weights[k];
+                g11 += w2 * e1[k] * e1[k];
+                g12 += w2 * e1[k] * e2[k];
+                g22 += w2 * e2[k] * e2[k];
+            }
+            let cr = Corner {
+                a0,
+                j0,
+                geom: CornerGeometry {
+                    g11,
+                    g12,
+                    g22,
+                    len_in: len[c],
+                    len_out: len[c + 1],
+                },
+                vcap: slim[c][0].min(slim[c + 1][0]),
+            };
+            corner[c] = cr;
+            // The blend may use at most half of each adjacent segment.
+            let fits = |v: f64| {
+                let h = cr.half_length(v);
+                h <= 0.5 * len[c] && h <= 0.5 * len[c + 1]
+            };
+            let ok = |v: f64| fits(v) && cr.deviation(v) <= input.delta;
+            speed[c] = if ok(cr.vcap) {
+                cr.vcap
+            } else {
+                let (mut lo, mut hi) = (0.0, cr.vcap);
+                for _ in 0..SPEED_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if ok(mid) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                lo
+            };
+        }
+        // Make every segment long enough for its line piece; re-check the deviation of the
+        // final speeds (the bisection's monotonicity is not relied on).
+        loop {
+            let mut changed = false;
+            for pass in 0..=SHRINK_PASSES {
+                changed = false;
+                for i in 0..nseg {
+                    let va = if i > 0 { speed[i - 1] } else { 0.0 };
+                    let vb = if i + 1 < nseg { speed[i] } else { 0.0 };
+                    let ha = if i > 0 {
+                        corner[i - 1].half_length(va)
+                    } else {
+                        0.0
+                    };
+                    let hb = if i + 1 < nseg {
+                        corner[i].half_length(vb)
+                    } else {
+                        0.0
+                    };
+                    let need =
+                        min_distance(va, vb, slim[i][1], slim[i][2]) * (1.0 + 1e-9) + ha + hb;
+                    if need <= len[i] * (1.0 - 1e-12) {
+                        continue;
+                    }
+                    changed = true;
+                    let last = pass == SHRINK_PASSES;
+                    if i > 0 && va >= vb {
+                        speed[i - 1] = if last { 0.0 } else { va * SHRINK };
+                    }
+                    if i + 1 < nseg && vb >= va {
+                        speed[i] = if last { 0.0 } else { vb * SHRINK };
+                    }
+                }
+                if !changed {
+                    break;
+                }
+            }
+            let mut bad = changed;
+            for c in 0..out.corners {
+                if speed[c] > 0.0 && corner[c].deviation(speed[c]) > input.delta {
+                    speed[c] = 0.0;
+                    bad = true;
+                }
+            }
+            if !bad {
+                break;
+            }
+        }
+        // Build the pieces.
+        let mut t = 0.0;
+        let mut one = Trajectory::default();
+        for i in 0..nseg {
+            let va = if i > 0 { speed[i - 1] } else { 0.0 };
+            let vb = if i + 1 < nseg { speed[i] } else { 0.0 };
+            let ha = if i > 0 {
+                corner[i - 1].half_length(va)
+            } else {
+                0.0
+            };
+            let hb = if i + 1 < nseg {
+                corner[i].half_length(vb)
+            } else {
+                0.0
+            };
+            let rem = (len[i] - ha - hb).max(0.0);
+            let e = dir[i];
+            let mut start = input.waypoints[pts[i]];
+            for k in 0..dofs {
+                start[k] += ha * e[k];
+            }
+            let mut inp = Input {
+                dofs: 1,
+                ..Input::default()
+            };
+            inp.current.velocity[0] = va;
+            inp.target.position[0] = rem;
+            inp.target.velocity[0] = vb;
+            inp.limits.max_velocity[0] = slim[i][0];
+            inp.limits.max_acceleration[0] = slim[i][1];
+            inp.limits.max_jerk[0] = slim[i][2];
+            calculate(&inp, &mut one)?;
+            let prof = *one.profile(0);
+            let (lo, hi) = prof.position_range();
+            let tol = 1e-9 * len[i].max(1e-3);
+            if lo < -tol || hi > rem + tol {
+                return Err(OtgError::Internal {
+                    joint: i,
+                    what: "line piece leaves its segment",
+                });
+            }
+            let pk = profile_peaks(&prof);
+            for k in 0..dofs {
+                for (m, peak) in out.peak.iter_mut().enumerate() {
+                    peak[k] = peak[k].max(pk[m] * e[k].abs());
+                }
+            }
+            out.push(Piece {
+                t0: t,
+                start,
+                lin: [0.0; MAX_DOFS],
+                dir: e,
+                profile: prof,
+            })?;
+            t += prof.duration();
+            if i + 1 < nseg {
+                let v = speed[i];
+                if v > 0.0 && corner[i].a0.is_finite() {
+                    let phi = corner[i].phi(v);
+                    let mut bstart = input.waypoints[pts[i + 1]];
+                    let mut lin = [0.0; MAX_DOFS];
+                    let mut d = [0.0; MAX_DOFS];
+                    let pp = profile_peaks(&phi);
+                    for k in 0..dofs {
+                        bstart[k] -= hb * e[k];
+                        lin[k] = v * e[k];
+                        d[k] = v * (dir[i + 1][k] - e[k]);
+                        let vk = lin[k].abs().max((lin[k] + d[k]).abs());
+                        out.peak[0][k] = out.peak[0][k].max(vk);
+                        out.peak[1][k] = out.peak[1][k].max(pp[1] * d[k].abs());
+                        out.peak[2][k] = out.peak[2][k].max(pp[2] * d[k].abs());
+                    }
+                    out.max_deviation = out.max_deviation.max(corner[i].deviation(v));
+                    out.push(Piece {
+                        t0: t,
+                        start: bstart,
+                        lin,
+                        dir: d,
+                        profile: phi,
+                    })?;
+                    t += phi.duration();
+                } else {
+                    out.stops += 1;
+                }
+                out.corner_speeds[i] = v;
+            }
+        }
+        out.duration = t;
+        Ok(())
+    }
+
+    fn push(&mut self, p: Piece) -> Result<(), OtgError> {
+        if self.n >= MAX_PIECES {
+            return Err(OtgError::Internal {
+                joint: 0,
+                what: "piece capacity",
+            });
+        }
+        self.pieces[self.n] = p;
+        self.n += 1;
+        Ok(())
+    }
+
+    /// Number of joints.
+    pub fn dofs(&self) -> usize {
+        self.dofs
+    }
+
+    /// Duration from rest at the first waypoint to rest at the last.
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Upper bound of the weighted corridor deviation (see the module docs for the norm and
+    /// how it is bounded). It is at most the input's δ.
+    pub fn max_deviation(&self) -> f64 {
+        self.max_deviation
+    }
+
+    /// Number of interior (distinct) waypoints and how many of them the path stops at.
+    pub fn corner_counts(&self) -> (usize, usize) {
+        (self.corners, self.stops)
+    }
+
+    /// Corner speeds (Euclidean joint-space speed at each interior distinct waypoint; 0
+    /// where the path stops).
+    pub fn corner_speeds(&self) -> &[f64] {
+        &self.corner_speeds[..self.corners]
+    }
+
+    /// Largest |q'|, |q''|, |q'''| of joint `k` over the trajectory (index 0, 1, 2).
+    pub fn peaks(&self, k: usize) -> [f64; 3] {
+        let k = k.min(MAX_DOFS - 1);
+        [self.peak[0][k], self.peak[1][k], self.peak[2][k]]
+    }
+
+    /// The limits the trajectory was planned under.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The final waypoint.
+    pub fn end(&self) -> &Joints {
+        &self.end
+    }
+
+    /// The state at time `t` (rest at the first waypoint before 0, at the last after the end).
+    ///
+    /// # Performance
+    /// A binary search over the pieces and one cubic per joint; no allocation.
+    pub fn at_time(&self, t: f64, out: &mut KinState) {
+        let dofs = self.dofs;
+        if self.n == 0 || t >= self.duration {
+            for k in 0..dofs {
+                out.position[k] = self.end[k];
+                out.velocity[k] = 0.0;
+                out.acceleration[k] = 0.0;
+            }
+            return;
+        }
+        // Last piece with t0 <= t.
+        let (mut lo, mut hi) = (0, self.n);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if self.pieces[mid].t0 <= t {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let p = &self.pieces[lo];
+        let tau = (t - p.t0).max(0.0);
+        let r: Pva = p.profile.at(tau.min(p.profile.duration()));
+        for k in 0..dofs {
+            out.position[k] = p.start[k] + tau * p.lin[k] + r.p * p.dir[k];
+            out.velocity[k] = p.lin[k] + r.v * p.dir[k];
+            out.acceleration[k] = r.a * p.dir[k];
+        }
+    }
+}

@@ -1,0 +1,370 @@
+//! Waypoint sequences and braking along the path (issue #4): seeded random polylines shaped
+//! like planner output (5–40 waypoints, turns of 10°–120°), checked independently of the
+//! generator's own bookkeeping:
+//! - duration ≤ 0.8× stopping at every waypoint (the executor's `motion::Line` per segment);
+//! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
+//! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
+//! - final state exact; brake at random times stays in the corridor and the limits, rests
+//!   where `rest_point` predicted, and resume reaches the end; determinism.
+#![allow(clippy::unwrap_used)]
+
+use controller::motion::{JointLimits, Line};
+use controller::otg::{
+    KinState, Limits, MAX_DOFS, PathPhase, PathTimer, WaypointInput, WaypointTrajectory,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const DOFS: usize = 5;
+const DT: f64 = 1e-3;
+const VMAX: [f64; 5] = [0.80, 0.80, 1.50, 0.10, 2.0];
+const AMAX: [f64; 5] = [1.50, 1.50, 3.00, 0.20, 8.0];
+const JMAX: [f64; 5] = [10.0, 10.0, 20.0, 2.0, 50.0];
+const WEIGHTS: [f64; 5] = [1.0, 1.0, 1.0, 2.0, 0.1];
+const DELTA: f64 = 0.002;
+/// Scale of each joint in the generated directions: d (prismatic, metres) moves less.
+const SCALE: [f64; 5] = [1.0, 1.0, 1.0, 0.1, 0.3];
+
+fn pad(x: &[f64; 5]) -> [f64; MAX_DOFS] {
+    let mut o = [0.0; MAX_DOFS];
+    o[..5].copy_from_slice(x);
+    o
+}
+
+fn limits() -> Limits {
+    Limits {
+        max_velocity: pad(&VMAX),
+        max_acceleration: pad(&AMAX),
+        max_jerk: pad(&JMAX),
+    }
+}
+
+fn unit(v: &mut [f64; 5]) {
+    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    v.iter_mut().for_each(|x| *x /= n);
+}
+
+/// A random polyline: segment lengths 0.05–0.5 (before per-joint scaling), each turn
+/// 10°–120° from the previous direction in the generation space.
+fn polyline(seed: u64) -> WaypointInput {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let count = rng.random_range(5..=40);
+    let mut inp = WaypointInput {
+        dofs: DOFS,
+        count,
+        limits: limits(),
+        delta: DELTA,
+        weights: pad(&WEIGHTS),
+        ..WaypointInput::default()
+    };
+    let mut p = [0.0; 5];
+    for x in p.iter_mut() {
+        *x = rng.random_range(-0.5..0.5);
+    }
+    let mut d = [0.0; 5];
+    for x in d.iter_mut() {
+        *x = rng.random_range(-1.0..1.0);
+    }
+    unit(&mut d);
+    for i in 0..count {
+        for k in 0..5 {
+            inp.waypoints[i][k] = p[k] * SCALE[k];
+        }
+        let len = rng.random_range(0.05..0.5);
+        for k in 0..5 {
+            p[k] += len * d[k];
+        }
+        // New direction: rotate by theta toward a random vector orthogonal to d.
+        let theta: f64 = rng.random_range(10.0f64..120.0).to_radians();
+        let mut o = [0.0; 5];
+        for x in o.iter_mut() {
+            *x = rng.random_range(-1.0..1.0);
+        }
+        let dot: f64 = (0..5).map(|k| o[k] * d[k]).sum();
+        for k in 0..5 {
+            o[k] -= dot * d[k];
+        }
+        unit(&mut o);
+        for k in 0..5 {
+            d[k] = theta.cos() * d[k] + theta.sin() * o[k];
+        }
+        unit(&mut d);
+    }
+    inp
+}
+
+fn plan(inp: &WaypointInput) -> Box<WaypointTrajectory> {
+    let mut t = Box::<WaypointTrajectory>::default();
+    WaypointTrajectory::plan(inp, &mut t).unwrap();
+    t
+}
+
+fn stop_at_every_waypoint(inp: &WaypointInput) -> f64 {
+    let lim = JointLimits {
+        vmax: pad(&VMAX),
+        amax: pad(&AMAX),
+        jmax: pad(&JMAX),
+    };
+    (0..inp.count - 1)
+        .map(|i| {
+            Line::new(DOFS, &inp.waypoints[i], &inp.waypoints[i + 1], &lim)
+                .unwrap()
+                .nominal_duration()
+        })
+        .sum()
+}
+
+/// Weighted distance of `q` to the whole polyline (independent of the generator).
+fn deviation(inp: &WaypointInput, q: &[f64; MAX_DOFS]) -> f64 {
+    let mut best = f64::INFINITY;
+    for i in 0..inp.count - 1 {
+        let (a, b) = (&inp.waypoints[i], &inp.waypoints[i + 1]);
+        let (mut ab2, mut aq_ab) = (0.0, 0.0);
+        for k in 0..DOFS {
+            let w2 = WEIGHTS[k] * WEIGHTS[k];
+            ab2 += w2 * (b[k] - a[k]) * (b[k] - a[k]);
+            aq_ab += w2 * (q[k] - a[k]) * (b[k] - a[k]);
+        }
+        let t = if ab2 > 0.0 {
+            (aq_ab / ab2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d2: f64 = (0..DOFS)
+            .map(|k| {
+                let x = WEIGHTS[k] * (q[k] - (a[k] + t * (b[k] - a[k])));
+                x * x
+            })
+            .sum();
+        best = best.min(d2.sqrt());
+    }
+    best
+}
+
+/// Checks v, a and finite-difference jerk of consecutive 1 kHz samples.
+struct LimitCheck {
+    prev: Option<KinState>,
+    worst: f64,
+}
+
+impl LimitCheck {
+    fn new() -> Self {
+        LimitCheck {
+            prev: None,
+            worst: 0.0,
+        }
+    }
+    fn push(&mut self, s: &KinState) {
+        for k in 0..DOFS {
+            assert!(s.position[k].is_finite() && s.velocity[k].is_finite());
+            self.worst = self.worst.max(s.velocity[k].abs() / VMAX[k]);
+            self.worst = self.worst.max(s.acceleration[k].abs() / AMAX[k]);
+            if let Some(p) = &self.prev {
+                let j = (s.acceleration[k] - p.acceleration[k]) / DT;
+                self.worst = self.worst.max(j.abs() / JMAX[k]);
+            }
+        }
+        self.prev = Some(*s);
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+#[test]
+fn random_polylines_are_faster_than_stopping_inside_the_corridor_and_the_limits() {
+    let mut ratios = Vec::new();
+    let mut dev_ratio: f64 = 0.0;
+    let mut stops = 0;
+    let mut corners = 0;
+    for seed in 0..24 {
+        let inp = polyline(seed);
+        let traj = plan(&inp);
+        let (c, s) = traj.corner_counts();
+        corners += c;
+        stops += s;
+        let base = stop_at_every_waypoint(&inp);
+        ratios.push(traj.duration() / base);
+        assert!(traj.max_deviation() <= DELTA, "reported deviation");
+        // Limits at 1 kHz.
+        let mut lc = LimitCheck::new();
+        let n = (traj.duration() / DT).ceil() as usize + 2;
+        let mut st = KinState::default();
+        for i in 0..=n {
+            traj.at_time(i as f64 * DT, &mut st);
+            lc.push(&st);
+        }
+        assert!(lc.worst <= 1.0 + 1e-9, "seed {seed}: limits {}", lc.worst);
+        // Final state exact.
+        traj.at_time(traj.duration(), &mut st);
+        for k in 0..DOFS {
+            assert!((st.position[k] - inp.waypoints[inp.count - 1][k]).abs() <= 1e-8);
+            assert!(st.velocity[k].abs() <= 1e-8 && st.acceleration[k].abs() <= 1e-8);
+        }
+        // Just before the end the state converges to the end too (no jump).
+        traj.at_time(traj.duration() - 1e-9, &mut st);
+        for k in 0..DOFS {
+            assert!((st.position[k] - inp.waypoints[inp.count - 1][k]).abs() <= 1e-8);
+        }
+        // Deviation, independently, at 0.2 ms.
+        let m = (traj.duration() / 2e-4).ceil() as usize;
+        let mut worst: f64 = 0.0;
+        for i in 0..=m {
+            traj.at_time(i as f64 * 2e-4, &mut st);
+            worst = worst.max(deviation(&inp, &st.position));
+        }
+        assert!(
+            worst <= DELTA * (1.0 + 1e-9),
+            "seed {seed}: deviation {worst}"
+        );
+        assert!(worst <= traj.max_deviation() + 1e-12, "the bound bounds");
+        dev_ratio = dev_ratio.max(worst / DELTA);
+    }
+    let max = ratios.iter().cloned().fold(0.0, f64::max);
+    let med = median(&mut ratios);
+    eprintln!(
+        "duration ratio to stop-at-every-waypoint: median {med:.3}, max {max:.3}; \
+         max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners"
+    );
+    assert!(max <= 0.8, "max ratio {max}");
+}
+
+#[test]
+fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes() {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    for seed in 100..116 {
+        let inp = polyline(seed);
+        let traj = plan(&inp);
+        let mut timer = PathTimer::new(&traj);
+        let mut lc = LimitCheck::new();
+        let t_brake = rng.random_range(0.0..traj.duration());
+        let mut ticks = 0usize;
+        let mut st = KinState::default();
+        while (ticks as f64) * DT < t_brake {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            ticks += 1;
+        }
+        let mut predicted = [0.0; MAX_DOFS];
+        timer.rest_point(&traj, &mut predicted);
+        timer.brake();
+        let mut guard = 0;
+        while !timer.is_at_rest() {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            assert!(deviation(&inp, &st.position) <= DELTA * (1.0 + 1e-9));
+            guard += 1;
+            assert!(guard < 100_000, "brake never rests");
+        }
+        for k in 0..DOFS {
+            assert!(
+                (st.position[k] - predicted[k]).abs() < 1e-9,
+                "seed {seed}: rest point"
+            );
+            assert_eq!(st.velocity[k], 0.0);
+        }
+        // A few held ticks, then resume to the end.
+        for _ in 0..5 {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+        }
+        timer.resume();
+        // Brake once more during the resume, then resume again.
+        for _ in 0..rng.random_range(1..400) {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+        }
+        timer.brake();
+        for _ in 0..rng.random_range(1..600) {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+        }
+        timer.resume();
+        let mut guard = 0;
+        while !timer.is_finished() {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            assert!(deviation(&inp, &st.position) <= DELTA * (1.0 + 1e-9));
+            guard += 1;
+            assert!(guard < 200_000, "resume never finishes");
+        }
+        assert_eq!(timer.phase(), PathPhase::Finished);
+        assert!(timer.remaining() == 0.0);
+        for k in 0..DOFS {
+            assert!((st.position[k] - inp.waypoints[inp.count - 1][k]).abs() <= 1e-8);
+        }
+        assert!(lc.worst <= 1.0 + 1e-9, "seed {seed}: limits {}", lc.worst);
+    }
+}
+
+#[test]
+fn a_reversal_stops_or_turns_on_the_line_and_duplicates_are_harmless() {
+    let mut inp = WaypointInput {
+        dofs: 2,
+        count: 5,
+        limits: limits(),
+        delta: DELTA,
+        weights: pad(&WEIGHTS),
+        ..WaypointInput::default()
+    };
+    inp.waypoints[0][0] = 0.0;
+    inp.waypoints[1][0] = 0.4;
+    inp.waypoints[2][0] = 0.4; // duplicate
+    inp.waypoints[3][0] = 0.1; // exact reversal
+    inp.waypoints[4][0] = 0.1;
+    inp.waypoints[4][1] = 0.3;
+    let traj = plan(&inp);
+    assert!(traj.max_deviation() <= DELTA);
+    let mut st = KinState::default();
+    let n = (traj.duration() / 1e-4) as usize + 1;
+    let mut max_x: f64 = 0.0;
+    for i in 0..=n {
+        traj.at_time(i as f64 * 1e-4, &mut st);
+        max_x = max_x.max(st.position[0]);
+        assert!(st.position[1] >= -1e-12);
+    }
+    assert!(
+        max_x <= 0.4 + 1e-12,
+        "never beyond the reversal point: {max_x}"
+    );
+    traj.at_time(traj.duration(), &mut st);
+    assert!((st.position[0] - 0.1).abs() < 1e-8 && (st.position[1] - 0.3).abs() < 1e-8);
+}
+
+#[test]
+fn planning_and_sampling_are_deterministic() {
+    let inp = polyline(7);
+    let (a, b) = (plan(&inp), plan(&inp));
+    assert_eq!(a.duration().to_bits(), b.duration().to_bits());
+    let mut sa = KinState::default();
+    let mut sb = KinState::default();
+    let n = (a.duration() / DT) as usize;
+    for i in 0..=n {
+        a.at_time(i as f64 * DT, &mut sa);
+        b.at_time(i as f64 * DT, &mut sb);
+        for k in 0..DOFS {
+            assert_eq!(sa.position[k].to_bits(), sb.position[k].to_bits());
+            assert_eq!(sa.velocity[k].to_bits(), sb.velocity[k].to_bits());
+            assert_eq!(sa.acceleration[k].to_bits(), sb.acceleration[k].to_bits());
+        }
+    }
+}
+
+#[test]
+fn invalid_input_is_a_clean_error() {
+    let mut t = Box::<WaypointTrajectory>::default();
+    let mut inp = polyline(3);
+    inp.waypoints[2][1] = f64::NAN;
+    assert!(WaypointTrajectory::plan(&inp, &mut t).is_err());
+    let mut inp = polyline(3);
+    inp.count = 300;
+    assert!(WaypointTrajectory::plan(&inp, &mut t).is_err());
+    let mut inp = polyline(3);
+    inp.delta = -1.0;
+    assert!(WaypointTrajectory::plan(&inp, &mut t).is_err());
+    let mut inp = polyline(3);
+    inp.limits.max_jerk[1] = 0.0;
+    assert!(WaypointTrajectory::plan(&inp, &mut t).is_err());
+}
