@@ -374,8 +374,18 @@ impl Daemon {
                 }
             };
         };
-        self.poll()?;
         let stale = Duration::from_millis(self.cfg.state_timeout_ms);
+        // A planner that just started may not have seen the controller's first heartbeat
+        // (20 Hz) or state yet: give them one supervision interval.
+        let settle = Instant::now() + Duration::from_millis(250).min(stale);
+        loop {
+            self.poll()?;
+            if (self.controller_beat.is_some() && self.latest.is_some()) || Instant::now() > settle
+            {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
         match self.controller_beat {
             None => {
                 return self.refuse(
