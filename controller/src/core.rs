@@ -182,6 +182,8 @@ pub struct ControllerCore {
     hold_ack: Option<u64>,
     /// The setpoint written to the plant on the last tick.
     commanded: JointState,
+    /// (path_id, request_id) of the path last started.
+    active: (u64, u64),
 }
 
 impl ControllerCore {
@@ -214,6 +216,7 @@ impl ControllerCore {
                 p: start,
                 ..Default::default()
             },
+            active: (0, 0),
         }
     }
 
@@ -269,10 +272,9 @@ impl ControllerCore {
 
     fn event(&mut self, kind: EventKind) -> CoreEvent {
         let mut e = CoreEvent::new(kind);
-        if let Some(p) = self.exec.program() {
-            e.path_id = p.path.path_id;
-            e.request_id = p.path.request_id;
-        }
+        // The path last started: its ids stay on the events that end it (finished, held
+        // after a fault) even after the executor let go of it.
+        (e.path_id, e.request_id) = self.active;
         e.step = self.exec.step() as u32;
         e
     }
@@ -412,6 +414,7 @@ impl ControllerCore {
             }
         }
         let _ = self.machine.offer_path();
+        self.active = (program.path.path_id, program.path.request_id);
         let old = self.exec.load(program);
         self.spare = Some(old);
         let e = self.event(EventKind::PathAccepted);

@@ -300,13 +300,12 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
         let elapsed = last_index.map_or(1, |l| tick.index - l);
         last_index = Some(tick.index);
         core.step(dt * elapsed as f64, tick.index, tick.nominal_ns);
-        if link.snapshot_wanted.swap(false, Ordering::Relaxed) {
-            let _ = link.snapshots.try_send(Snapshot {
-                setpoint: core.executor().setpoint().p,
-                placement: *core.plant().placement(),
-                at_rest: core.at_rest() && !core.executor().has_path(),
-            });
-        }
+        while link.stale_snapshots.try_recv().is_ok() {}
+        let _ = link.snapshots.try_send(Snapshot {
+            setpoint: core.executor().setpoint().p,
+            placement: *core.plant().placement(),
+            at_rest: core.at_rest() && !core.executor().has_path(),
+        });
         publish_state(&mut state_pub, &core, tick.index, tick.nominal_ns);
         core.events().drain(|e| {
             let _ = publish_event(&mut event_pub, e, tick.index);

@@ -62,10 +62,11 @@ pub struct PreparerLink {
     pub verdicts: Receiver<Prepared>,
     /// Program boxes back to the preparer.
     pub spares: Sender<Box<Program>>,
-    /// Set by the preparer when it wants a snapshot.
-    pub snapshot_wanted: Arc<AtomicBool>,
-    /// Snapshots to the preparer.
+    /// Snapshots to the preparer: the loop replaces the one waiting with a fresh one every
+    /// tick, so the preparer never waits for the loop.
     pub snapshots: Sender<Snapshot>,
+    /// The loop's handle to drop the stale snapshot before sending the fresh one.
+    pub stale_snapshots: Receiver<Snapshot>,
     /// Stops the preparer.
     pub stop: Arc<AtomicBool>,
 }
@@ -93,7 +94,6 @@ pub fn spawn(setup: PreparerSetup) -> Result<(PreparerLink, JoinHandle<Result<()
     let (verdict_tx, verdict_rx) = crossbeam_channel::bounded(POOL + 2);
     let (spare_tx, spare_rx) = crossbeam_channel::bounded::<Box<Program>>(POOL + 1);
     let (snap_tx, snap_rx) = crossbeam_channel::bounded(1);
-    let wanted = Arc::new(AtomicBool::new(false));
     let stop = Arc::new(AtomicBool::new(false));
     let empty: Path = shm_types::zeroed();
     for _ in 0..POOL {
@@ -105,13 +105,13 @@ pub fn spawn(setup: PreparerSetup) -> Result<(PreparerLink, JoinHandle<Result<()
     let link = PreparerLink {
         verdicts: verdict_rx,
         spares: spare_tx,
-        snapshot_wanted: wanted.clone(),
         snapshots: snap_tx,
+        stale_snapshots: snap_rx.clone(),
         stop: stop.clone(),
     };
     let handle = std::thread::Builder::new()
         .name("preparer".into())
-        .spawn(move || run(setup, verdict_tx, spare_rx, snap_rx, wanted, stop))
+        .spawn(move || run(setup, verdict_tx, spare_rx, snap_rx, stop))
         .map_err(|source| ControllerError::Io {
             context: "spawning the preparer",
             source,
@@ -124,7 +124,6 @@ fn run(
     verdicts: Sender<Prepared>,
     spares: Receiver<Box<Program>>,
     snapshots: Receiver<Snapshot>,
-    wanted: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
 ) -> Result<()> {
     let t = Transport::open(
@@ -146,7 +145,7 @@ fn run(
         // same bytes whatever the publisher does afterwards.
         *path = *sample.payload();
         drop(sample);
-        let verdict = prepare(&setup, &path, &spares, &snapshots, &wanted, &stop);
+        let verdict = prepare(&setup, &path, &spares, &snapshots, &stop);
         let msg = match verdict {
             Ok((program, setpoint)) => Prepared::Ready { program, setpoint },
             Err(r) => {
@@ -178,18 +177,16 @@ fn prepare(
     path: &Path,
     spares: &Receiver<Box<Program>>,
     snapshots: &Receiver<Snapshot>,
-    wanted: &AtomicBool,
     stop: &AtomicBool,
 ) -> core::result::Result<(Box<Program>, Joints2), Rejection> {
     let vp = check_identity(path, &setup.ctx)?;
-    // A fresh snapshot from the loop (one tick away).
-    while snapshots.try_recv().is_ok() {}
-    wanted.store(true, Ordering::Relaxed);
+    // The latest snapshot (at most one tick old). The loop re-checks at the start that the
+    // arms are still where this one says.
     let snap = loop {
         match snapshots.recv_timeout(Duration::from_millis(50)) {
             Ok(s) => break s,
             Err(_) if stop.load(Ordering::Relaxed) => return Err(Rejection::Pending),
-            Err(_) => wanted.store(true, Ordering::Relaxed),
+            Err(_) => {}
         }
     };
     if !snap.at_rest {

@@ -26,9 +26,14 @@ impl Totals {
         let p = |h: &hdrhistogram::Histogram<u64>| {
             let q = percentiles(h);
             serde_json::json!({
-                "p50_us": q.p50 as f64 / 1e3, "p99_us": q.p99 as f64 / 1e3,
+                "p50_us": q.p50 as f64 / 1e3, "p90_us": q.p90 as f64 / 1e3, "p99_us": q.p99 as f64 / 1e3,
                 "p999_us": q.p999 as f64 / 1e3, "max_us": q.max as f64 / 1e3,
             })
+        };
+        let buckets = |h: &hdrhistogram::Histogram<u64>| -> Vec<[u64; 2]> {
+            h.iter_recorded()
+                .map(|v| [v.value_iterated_to(), v.count_at_value()])
+                .collect()
         };
         serde_json::json!({
             "ticks": self.window.ticks,
@@ -37,6 +42,11 @@ impl Totals {
             "period": p(&self.window.period),
             "lateness": p(&self.window.lateness),
             "compute": p(&self.window.compute),
+            "histograms_ns": {
+                "period": buckets(&self.window.period),
+                "lateness": buckets(&self.window.lateness),
+                "compute": buckets(&self.window.compute),
+            },
         })
     }
 }

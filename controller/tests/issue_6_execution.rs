@@ -190,6 +190,16 @@ fn a_handoff_path_executes_within_limits_on_the_polyline_without_contact() {
         5
     );
     assert!(k.contains(&EventKind::PathFinished), "{k:?}");
+    let fin = out
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::PathFinished)
+        .unwrap();
+    assert_eq!(
+        (fin.path_id, fin.request_id),
+        (1, 101),
+        "the finish names its path"
+    );
     assert!(k.contains(&EventKind::NeedleTransferred));
     assert_eq!(
         core.holder(),

@@ -4,4 +4,5 @@
 //! - [`stack`]: start and stop a daemon pair on its own instance.
 
 pub mod floor;
+pub mod report;
 pub mod stack;

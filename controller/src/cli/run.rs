@@ -65,6 +65,9 @@ pub struct Args {
     /// Stop after this many ticks (benchmarks).
     #[arg(long)]
     max_ticks: Option<u64>,
+    /// At exit, write the run summary with the loop's full histograms to this file.
+    #[arg(long)]
+    stats_json: Option<PathBuf>,
 }
 
 fn config(a: &Args) -> anyhow::Result<DaemonConfig> {
@@ -141,11 +144,20 @@ pub fn run(a: &Args) -> i32 {
                 "rt_refused": report.rt.refusals(),
                 "loop": report.totals.as_ref().map(|t| t.report()),
             });
+            if let Some(path) = &a.stats_json
+                && let Err(e) = std::fs::write(path, format!("{summary}\n"))
+            {
+                eprintln!("controller run: writing {}: {e}", path.display());
+            }
+            let mut short = summary.clone();
+            if let Some(l) = short.get_mut("loop").and_then(|l| l.as_object_mut()) {
+                l.remove("histograms_ns");
+            }
             if a.common.json {
-                shm_types::cli::print_json(&summary);
+                shm_types::cli::print_json(&short);
             } else {
                 eprintln!(
-                    "controller: stopped ({:?}); loop statistics: {summary:#}",
+                    "controller: stopped ({:?}); loop statistics: {short:#}",
                     report.final_mode
                 );
             }

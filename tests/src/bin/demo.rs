@@ -14,7 +14,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use serde_json::{Value, json};
 use shm_types::{LoopStats, Role, validate_loop_stats};
-use tests::stack::{Daemon, bin, bin_dir, client, leftover_files, unique_instance, wait_for_heartbeat};
+use tests::stack::{
+    Daemon, bin, bin_dir, client, leftover_files, unique_instance, wait_for_heartbeat,
+};
 
 fn build_daemons() -> Result<()> {
     // Under `cargo run`, CARGO names the cargo that runs us: let it bring the daemons up to
@@ -24,11 +26,21 @@ fn build_daemons() -> Result<()> {
     };
     let release = bin_dir()?.ends_with("release");
     let mut cmd = Command::new(cargo);
-    cmd.args(["build", "-p", "controller", "-p", "planner", "--bins", "--quiet"]);
+    cmd.args([
+        "build",
+        "-p",
+        "controller",
+        "-p",
+        "planner",
+        "--bins",
+        "--quiet",
+    ]);
     if release {
         cmd.arg("--release");
     }
-    let st = cmd.status().context("running cargo build for the daemons")?;
+    let st = cmd
+        .status()
+        .context("running cargo build for the daemons")?;
     if !st.success() {
         bail!("building the daemons failed ({st})");
     }
@@ -46,7 +58,10 @@ fn main() -> Result<()> {
     let scene = sim_bridge::SceneFile::default_scene()?;
     let scenario = scene.default_scenario.clone();
     let instance = unique_instance("demo");
-    println!("demo: instance {instance}, scenario {scenario}, outputs in {}", out.display());
+    println!(
+        "demo: instance {instance}, scenario {scenario}, outputs in {}",
+        out.display()
+    );
 
     let t = client(&instance, "demo")?;
     let stats_sub = t.subscriber::<LoopStats>(16)?;
@@ -58,11 +73,23 @@ fn main() -> Result<()> {
     let mut planner = Daemon::spawn("planner", &instance, &[], Some(&plog))?;
     wait_for_heartbeat(&t, Role::Planner, Duration::from_secs(10))
         .context("the planner did not start (see planner.log)")?;
-    println!("demo: controller (pid {}) and planner (pid {}) running", controller.pid(), planner.pid());
+    println!(
+        "demo: controller (pid {}) and planner (pid {}) running",
+        controller.pid(),
+        planner.pid()
+    );
 
     let t0 = Instant::now();
     let req = Command::new(bin("planner")?)
-        .args(["request", "--scenario", &scenario, "--json", "--timeout", "60", "--instance"])
+        .args([
+            "request",
+            "--scenario",
+            &scenario,
+            "--json",
+            "--timeout",
+            "60",
+            "--instance",
+        ])
         .arg(instance.as_str())
         .output()
         .context("running planner request")?;
@@ -73,7 +100,9 @@ fn main() -> Result<()> {
         .lines()
         .last()
         .and_then(|l| serde_json::from_str(l).ok())
-        .unwrap_or_else(|| json!({"success": false, "failure_reason": "no JSON from planner request"}));
+        .unwrap_or_else(
+            || json!({"success": false, "failure_reason": "no JSON from planner request"}),
+        );
     // The loop statistics of the last full window.
     std::thread::sleep(Duration::from_millis(1100));
     let mut loop_stats = None;
@@ -114,23 +143,52 @@ fn main() -> Result<()> {
         "leftover_shm_files": leftovers,
         "request": result,
     });
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
     let num = |k: &str| f(k).as_f64().map_or("-".to_string(), |v| format!("{v:.3}"));
-    println!("demo: needle handoff {}", if f("success") == json!(true) { "SUCCEEDED" } else { "FAILED" });
+    println!(
+        "demo: needle handoff {}",
+        if f("success") == json!(true) {
+            "SUCCEEDED"
+        } else {
+            "FAILED"
+        }
+    );
     println!("  planning time      {} ms", num("planning_time_ms"));
-    println!("  path length        {} (weighted joint metric)", num("path_length"));
-    println!("  execution time     {} s planned, {} s measured", num("execution_time_s"), num("measured_execution_s"));
-    println!("  handoff errors     position {} mm, axis {} deg, tangent {} deg", num("handoff_position_error_mm"), num("handoff_axis_error_deg"), num("handoff_tangent_error_deg"));
+    println!(
+        "  path length        {} (weighted joint metric)",
+        num("path_length")
+    );
+    println!(
+        "  execution time     {} s planned, {} s measured",
+        num("execution_time_s"),
+        num("measured_execution_s")
+    );
+    println!(
+        "  handoff errors     position {} mm, axis {} deg, tangent {} deg",
+        num("handoff_position_error_mm"),
+        num("handoff_axis_error_deg"),
+        num("handoff_tangent_error_deg")
+    );
     println!("  needle held by     {}", f("needle_holder"));
     if let Some(s) = loop_stats {
         println!(
             "  control loop       {} ticks, {} missed, {} overruns; period p50 {:.1} us p99 {:.1} us max {:.1} us; compute p99 {:.1} us",
-            s.total_ticks, s.total_missed, s.total_overruns,
-            s.period_ns.p50 as f64 / 1e3, s.period_ns.p99 as f64 / 1e3, s.period_ns.max as f64 / 1e3,
+            s.total_ticks,
+            s.total_missed,
+            s.total_overruns,
+            s.period_ns.p50 as f64 / 1e3,
+            s.period_ns.p99 as f64 / 1e3,
+            s.period_ns.max as f64 / 1e3,
             s.compute_ns.p99 as f64 / 1e3
         );
     }
-    println!("  daemons            {cst}; leftover shm files: {}", summary["leftover_shm_files"]);
+    println!(
+        "  daemons            {cst}; leftover shm files: {}",
+        summary["leftover_shm_files"]
+    );
     if f("failure_reason") != Value::Null {
         println!("  failure            {}", f("failure_reason"));
     }
@@ -148,5 +206,12 @@ fn controller_stop(planner: &mut Daemon, controller: &mut Daemon) -> Result<(Str
     if !ps.success() || !cs.success() {
         bail!("daemons exited with planner {ps}, controller {cs}");
     }
-    Ok((format!("planner exit 0 in {} ms, controller exit 0 in {} ms", pt.as_millis(), ct.as_millis()), ()))
+    Ok((
+        format!(
+            "planner exit 0 in {} ms, controller exit 0 in {} ms",
+            pt.as_millis(),
+            ct.as_millis()
+        ),
+        (),
+    ))
 }
