@@ -1,16 +1,21 @@
 //! Zero allocation: a counting global allocator around fresh calculations (including a
 //! brake pre-phase and multi-joint synchronization) and per-cycle online updates.
-//! (Waypoint sequences and the path brake are not implemented yet: see docs/otg.md.)
+//! A second window covers a waypoint-sequence plan, its evaluation and a path brake.
 #![allow(clippy::unwrap_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use controller::otg::{Input, Otg, Output, Trajectory, calculate};
+use controller::otg::{
+    Input, KinState, MAX_DOFS, Otg, Output, PathTimer, Trajectory, WaypointInput,
+    WaypointTrajectory, calculate,
+};
 
 struct Counting;
 static ACTIVE: AtomicBool = AtomicBool::new(false);
 static COUNT: AtomicUsize = AtomicUsize::new(0);
+/// The counter is global: the tests of this file take turns.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
@@ -61,6 +66,7 @@ fn input(dofs: usize, seed: f64) -> Input {
 
 #[test]
 fn calculations_and_cycles_do_not_allocate() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let inputs: Vec<Input> = (0..50)
         .map(|s| input(1 + s % 10, s as f64 * 0.37))
         .collect();
@@ -80,6 +86,58 @@ fn calculations_and_cycles_do_not_allocate() {
     }
     ACTIVE.store(false, Ordering::SeqCst);
     assert_eq!(ok, inputs.len());
+    assert_eq!(
+        COUNT.load(Ordering::SeqCst),
+        0,
+        "allocations inside the window"
+    );
+}
+
+#[test]
+fn a_waypoint_plan_its_evaluation_and_a_path_brake_do_not_allocate() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut inp = WaypointInput {
+        dofs: 5,
+        count: 40,
+        delta: 0.002,
+        ..WaypointInput::default()
+    };
+    inp.weights[..5].copy_from_slice(&[1.0, 1.0, 1.0, 2.0, 0.1]);
+    for k in 0..5 {
+        inp.limits.max_velocity[k] = [0.8, 0.8, 1.5, 0.1, 2.0][k];
+        inp.limits.max_acceleration[k] = [1.5, 1.5, 3.0, 0.2, 8.0][k];
+        inp.limits.max_jerk[k] = [10.0, 10.0, 20.0, 2.0, 50.0][k];
+    }
+    for i in 0..40 {
+        let x = i as f64;
+        for k in 0..5 {
+            inp.waypoints[i][k] =
+                0.1 * x * (k as f64 * 0.3 + 0.2) + 0.08 * (x * 1.7 + k as f64).sin();
+        }
+        inp.waypoints[i][3] *= 0.1;
+    }
+    let mut traj = Box::<WaypointTrajectory>::default();
+    let mut rest = [0.0; MAX_DOFS];
+    let mut st = KinState::default();
+    COUNT.store(0, Ordering::SeqCst);
+    ACTIVE.store(true, Ordering::SeqCst);
+    let planned = WaypointTrajectory::plan(&inp, &mut traj).is_ok();
+    let mut timer = PathTimer::new(&traj);
+    for i in 0..3000 {
+        st = timer.advance(&traj, 0.001);
+        timer.rest_point(&traj, &mut rest);
+        traj.at_time(i as f64 * 0.002, &mut st);
+        if i == 1500 {
+            timer.brake();
+        }
+    }
+    timer.resume();
+    for _ in 0..2000 {
+        st = timer.advance(&traj, 0.001);
+    }
+    ACTIVE.store(false, Ordering::SeqCst);
+    assert!(planned && traj.duration() > 1.0);
+    assert!(st.position[0].is_finite() && rest[0].is_finite());
     assert_eq!(
         COUNT.load(Ordering::SeqCst),
         0,
