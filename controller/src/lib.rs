@@ -27,6 +27,7 @@
 
 pub mod accept;
 pub mod client;
+pub mod config;
 pub mod core;
 pub mod daemon;
 pub mod error;

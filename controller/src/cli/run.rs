@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context;
+use controller::config::ControllerConfig;
 use controller::daemon::{DaemonConfig, ExitReport};
 use controller::rt::RtRequest;
 use shm_types::OperatingState;
@@ -24,44 +25,48 @@ pub const EXIT_ESTOP: i32 = 5;
 /// Exit code: the watchdog tripped during the run.
 pub const EXIT_WATCHDOG: i32 = 6;
 
-/// Options of `controller run`.
+/// Options of `controller run`. Each flag overrides the `--config` file, which overrides the
+/// default shown.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
     common: CommonArgs,
-    /// Scene file (default: the shipped scene with both setups).
+    /// A TOML config file (see `controller::config`); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Scene file [default: the shipped scene with both setups].
     #[arg(long)]
     scene: Option<PathBuf>,
-    /// Setup to run.
-    #[arg(long, default_value = "canonical")]
-    setup: String,
-    /// Scenario whose start the arms take (default: the scene's default for the setup).
+    /// Setup to run [default: canonical].
+    #[arg(long)]
+    setup: Option<String>,
+    /// Scenario whose start the arms take [default: the scene's default for the setup].
     #[arg(long)]
     scenario: Option<String>,
-    /// Loop rate in Hz.
-    #[arg(long, default_value_t = 1000.0)]
-    rate: f64,
+    /// Loop rate in Hz [default: 1000].
+    #[arg(long)]
+    rate: Option<f64>,
     /// Ask for SCHED_FIFO, mlockall and CPU affinity (each refusal is reported).
     #[arg(long)]
     rt: bool,
-    /// SCHED_FIFO priority with --rt.
-    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(1..=99))]
-    rt_priority: i32,
-    /// CPU for the loop with --rt (default: the last one).
+    /// SCHED_FIFO priority with --rt [default: 80].
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    rt_priority: Option<i32>,
+    /// CPU for the loop with --rt [default: the last one].
     #[arg(long)]
     cpu: Option<usize>,
-    /// Plant: first-order lag of measured behind commanded, in s.
-    #[arg(long, default_value_t = 0.0)]
-    plant_lag: f64,
-    /// Plant: measurement noise standard deviation (rad or m, every joint).
-    #[arg(long, default_value_t = 0.0)]
-    plant_noise: f64,
-    /// Plant: noise seed.
-    #[arg(long, default_value_t = 1)]
-    noise_seed: u64,
-    /// Watchdog bound in ms.
-    #[arg(long, default_value_t = 300)]
-    watchdog_ms: u64,
+    /// Plant: first-order lag of measured behind commanded, in s [default: 0].
+    #[arg(long)]
+    plant_lag: Option<f64>,
+    /// Plant: measurement noise standard deviation (rad or m, every joint) [default: 0].
+    #[arg(long)]
+    plant_noise: Option<f64>,
+    /// Plant: noise seed [default: 1].
+    #[arg(long)]
+    noise_seed: Option<u64>,
+    /// Watchdog bound in ms [default: 300].
+    #[arg(long)]
+    watchdog_ms: Option<u64>,
     /// Stop after this many ticks (benchmarks).
     #[arg(long)]
     max_ticks: Option<u64>,
@@ -71,38 +76,50 @@ pub struct Args {
 }
 
 fn config(a: &Args) -> anyhow::Result<DaemonConfig> {
-    let scene = match &a.scene {
+    let file = match &a.config {
+        Some(p) => ControllerConfig::from_path(p)?,
+        None => ControllerConfig::default(),
+    };
+    let scene_path = a.scene.clone().or(file.scene.clone());
+    let scene = match &scene_path {
         Some(p) => {
             SceneFile::from_path(p).with_context(|| format!("scene file {}", p.display()))?
         }
         None => SceneFile::default_scene()?,
     };
-    if !(a.plant_lag.is_finite() && (0.0..=1.0).contains(&a.plant_lag)) {
-        anyhow::bail!("--plant-lag {} is outside 0..=1 s", a.plant_lag);
+    let lag = a.plant_lag.or(file.plant.lag_s).unwrap_or(0.0);
+    let noise = a.plant_noise.or(file.plant.noise_std).unwrap_or(0.0);
+    if !(lag.is_finite() && (0.0..=1.0).contains(&lag)) {
+        anyhow::bail!("--plant-lag {lag} is outside 0..=1 s");
     }
-    if !(a.plant_noise.is_finite() && (0.0..=0.01).contains(&a.plant_noise)) {
-        anyhow::bail!("--plant-noise {} is outside 0..=0.01", a.plant_noise);
+    if !(noise.is_finite() && (0.0..=0.01).contains(&noise)) {
+        anyhow::bail!("--plant-noise {noise} is outside 0..=0.01");
     }
     let mut rt = RtRequest {
-        priority: a.rt_priority,
+        priority: a.rt_priority.or(file.rt_priority).unwrap_or(80),
         ..RtRequest::default()
     };
-    if let Some(c) = a.cpu {
+    if let Some(c) = a.cpu.or(file.cpu) {
         rt.cpu = c;
     }
+    let want_rt = a.rt || file.rt.unwrap_or(false);
     Ok(DaemonConfig {
         instance: a.common.instance()?,
         scene,
-        setup: a.setup.clone(),
-        scenario: a.scenario.clone(),
-        rate_hz: a.rate,
-        rt: a.rt.then_some(rt),
+        setup: a
+            .setup
+            .clone()
+            .or(file.setup.clone())
+            .unwrap_or_else(|| "canonical".into()),
+        scenario: a.scenario.clone().or(file.scenario.clone()),
+        rate_hz: a.rate.or(file.rate_hz).unwrap_or(1000.0),
+        rt: want_rt.then_some(rt),
         plant: KinematicPlantConfig {
-            lag_s: a.plant_lag,
-            noise_std: [a.plant_noise; 5],
-            noise_seed: a.noise_seed,
+            lag_s: lag,
+            noise_std: [noise; 5],
+            noise_seed: a.noise_seed.or(file.plant.noise_seed).unwrap_or(1),
         },
-        watchdog: Duration::from_millis(a.watchdog_ms),
+        watchdog: Duration::from_millis(a.watchdog_ms.or(file.watchdog_ms).unwrap_or(300)),
         max_ticks: a.max_ticks,
     })
 }
@@ -121,7 +138,15 @@ fn exit_code(r: &ExitReport) -> i32 {
 
 /// Runs the daemon; returns the process exit code.
 pub fn run(a: &Args) -> i32 {
-    a.common.init_tracing();
+    // The file may choose the log format when the flag is left at its default.
+    let mut common = a.common.clone();
+    if let Some(p) = &a.config
+        && let Ok(f) = ControllerConfig::from_path(p)
+        && f.log_format.as_deref() == Some("json")
+    {
+        common.log_format = shm_types::cli::LogFormat::Json;
+    }
+    common.init_tracing();
     let cfg = match config(a) {
         Ok(c) => c,
         Err(e) => {
