@@ -20,7 +20,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Subcommands {
     /// Run the controller daemon (the 1 kHz loop with the kinematic plant).
-    Run(run::Args),
+    Run(Box<run::Args>),
     /// Send an operator command to a running controller and wait for its acknowledgement.
     Command(command::Args),
     /// Show a running controller's state and loop statistics.
