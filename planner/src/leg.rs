@@ -6,9 +6,10 @@
 //! (DESIGN.md §4, second option): the executed motion never leaves the polyline. Corridor
 //! inflation (the default) adds the margin of the first option on top. When a start or a goal
 //! is only invalid *because of* that inflation (paper_literal's goal clears the needle arm's
-//! shaft by 0.93 mm, less than the ≈ 5 mm inflation), the leg is planned again without
-//! inflation and says so (`pass_through`). A start or goal that collides without inflation
-//! is reported as it is.
+//! shaft by 0.93 mm, less than the ≈ 5 mm inflation), the leg is planned again with the
+//! deviation bound 0, inflated only by the bound of half a resolution step (what the
+//! controller's acceptance check uses), and says so (`pass_through`). A start or goal that
+//! collides then is reported as it is.
 
 use sim_bridge::ArmId;
 use sim_bridge::collision::{AllowedContacts, World};
@@ -66,15 +67,25 @@ pub fn plan_leg(
     let mut arms = spec.arms.clone();
     arms.sort();
     arms.dedup();
+    // The pass-through world: the executed deviation is 0, so only the states between two
+    // checked samples are covered (inflation by the bound of `resolution / 2`), exactly as
+    // the controller's acceptance check covers them.
+    let mut exact = spec.world.clone();
+    exact.robot.setup.corridor.delta = 0.0;
     let attempt = |corridor: bool| {
+        let world = if corridor && cfg.corridor {
+            spec.world
+        } else {
+            &exact
+        };
         let space = WorldSpace::new(
-            spec.world,
+            world,
             &arms,
             spec.start,
             spec.needle,
             spec.allowed,
             spec.resolution,
-            corridor,
+            true,
         );
         let start = space.state_of(&spec.start);
         plan_to(&space, &start, &spec.goal, opts).map(|o| (o, space.joints(&start)))
