@@ -8,6 +8,7 @@ use std::process::{Child, Command as Proc, Stdio};
 use std::time::{Duration, Instant};
 
 use shm_types::*;
+use tests::stack::leftover_files;
 
 fn unique_instance(tag: &str) -> Instance {
     Instance::new(&format!("t{}-{tag}", std::process::id())).unwrap()
@@ -19,35 +20,6 @@ fn spawn_peer(instance: &Instance) -> Child {
         .stdout(Stdio::null())
         .spawn()
         .unwrap()
-}
-
-/// The files under the iceoryx2 roots whose names carry the instance's prefix.
-fn instance_files(instance: &Instance) -> Vec<String> {
-    let prefix = instance.file_prefix();
-    let mut out = Vec::new();
-    let mut stack = vec![
-        std::path::PathBuf::from("/dev/shm"),
-        std::path::PathBuf::from("/tmp/iceoryx2"),
-    ];
-    while let Some(dir) = stack.pop() {
-        let Ok(rd) = std::fs::read_dir(&dir) else {
-            continue;
-        };
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p
-                .file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with(&prefix))
-            {
-                out.push(p.display().to_string());
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 struct Subs {
@@ -184,21 +156,24 @@ fn every_type_crosses_and_a_killed_publisher_restarts_cleanly() {
     assert_ne!(first, second, "a restarted publisher has a new run_id");
     wait_all(&subs, &mut seen, Some(second));
 
-    // Kill it again, so stale files exist, then let the next start clean them up.
+    // Kill it again: its node is left dead, with stale files, until a start cleans up.
     peer.kill().unwrap();
     peer.wait().unwrap();
+    let mut dead = 0;
+    iceoryx2::node::Node::<iceoryx2::prelude::ipc::Service>::list(t.config(), |state| {
+        if matches!(state, iceoryx2::node::NodeState::Dead(_)) {
+            dead += 1;
+        }
+        iceoryx2::prelude::CallbackProgression::Continue
+    })
+    .unwrap();
+    assert_eq!(dead, 1, "the killed peer is a dead node (sanity)");
+    assert!(!leftover_files(&instance).is_empty());
     drop(subs);
     drop(t);
-    assert!(
-        !instance_files(&instance).is_empty(),
-        "a killed peer leaves stale files (sanity)"
-    );
     let cleaner = Transport::open(&instance, "wire_cleaner", TransportOptions::default()).unwrap();
     drop(cleaner);
-    let left: Vec<_> = instance_files(&instance)
-        .into_iter()
-        .filter(|f| !f.ends_with(".global_mgmt") && !f.contains("global_mgmt"))
-        .collect();
+    let left = leftover_files(&instance);
     assert!(left.is_empty(), "files left behind: {left:#?}");
 }
 
