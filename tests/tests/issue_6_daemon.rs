@@ -185,3 +185,49 @@ fn a_stalled_loop_faults_when_it_runs_again_and_exits_with_the_watchdog_code() {
     let (status, _) = d.stop(Duration::from_secs(5)).unwrap();
     assert_eq!(status.code(), Some(6), "watchdog exit code");
 }
+
+#[test]
+fn the_cli_commands_a_running_controller_and_reports_its_status() {
+    let instance = unique_instance("ctl-cli");
+    let mut d = Daemon::spawn("controller", &instance, &[], None).unwrap();
+    let l = connect(&instance);
+    latest_state(&l);
+    let ctl = |args: &[&str]| {
+        std::process::Command::new(tests::stack::bin("controller").unwrap())
+            .args(args)
+            .args(["--instance", instance.as_str(), "--json"])
+            .output()
+            .unwrap()
+    };
+    let last_json = |o: &std::process::Output| -> serde_json::Value {
+        let s = String::from_utf8_lossy(&o.stdout);
+        serde_json::from_str(s.lines().last().unwrap_or("null")).unwrap()
+    };
+    let hold = ctl(&["command", "hold"]);
+    assert!(
+        hold.status.success(),
+        "{}",
+        String::from_utf8_lossy(&hold.stderr)
+    );
+    assert_eq!(last_json(&hold)["ok"], true);
+    let resume = ctl(&["command", "resume"]);
+    assert_eq!(resume.status.code(), Some(1), "nothing is held: refused");
+    assert!(
+        last_json(&resume)["refused"]
+            .as_str()
+            .unwrap()
+            .contains("nothing is held")
+    );
+    let reset = ctl(&["command", "reset", "--scenario", "sphere_block"]);
+    assert!(reset.status.success());
+    let bad = ctl(&["command", "reset", "--scenario", "no_such_scenario"]);
+    assert_eq!(bad.status.code(), Some(1));
+    let status = ctl(&["status"]);
+    assert!(status.status.success());
+    let v = last_json(&status);
+    assert_eq!(v["arms"][0]["operating_state"], "Enabled");
+    assert_eq!(v["needle_holder"], "NeedleArm");
+    drop(l);
+    let (st, _) = d.stop(Duration::from_secs(5)).unwrap();
+    assert_eq!(st.code(), Some(0));
+}
