@@ -432,6 +432,15 @@ impl ControllerCore {
         self.emit(e);
     }
 
+    /// Reports a command that failed validation; nothing changes.
+    pub fn refuse_command(&mut self, command_id: u64, reason: u32, detail: &Text<96>) {
+        let mut e = CoreEvent::new(EventKind::CommandRejected);
+        e.request_id = command_id;
+        e.reason = reason;
+        e.detail = *detail;
+        self.emit(e);
+    }
+
     /// Faults: brake along the path and latch `Fault`.
     pub fn fault(&mut self, code: u32, why: &str) {
         let mut e = self.event(EventKind::Fault);

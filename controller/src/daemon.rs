@@ -265,7 +265,7 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
                         &mut detail,
                         format_args!("invalid command: {e}"),
                     );
-                    core.reject(0, c.command_id, 100 + e.code(), &detail);
+                    core.refuse_command(c.command_id, 100 + e.code(), &detail);
                 }
             }
         }
