@@ -90,6 +90,14 @@ pub enum Error {
         /// Iterations run.
         iterations: usize,
     },
+    /// A recording could not be written, read or decoded (MCAP, JSON or a field).
+    #[error("recording {path}: {message}")]
+    Recording {
+        /// The file, or the field path inside a message (`ArmState.arms[1].setpoint_p`).
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 /// Result alias of this crate.

@@ -74,6 +74,7 @@ pub mod metric;
 pub mod motion_check;
 pub mod needle;
 pub mod plant;
+pub mod recording;
 pub mod robot;
 pub mod scene;
 

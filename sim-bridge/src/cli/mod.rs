@@ -1,8 +1,11 @@
 //! Command-line interface: shared flags and the subcommand enum.
 
 mod check;
+mod export;
 mod fk;
 mod ik;
+mod record;
+mod replay;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -11,7 +14,8 @@ use serde_json::{Value, json};
 use sim_bridge::fk::{Capsule, Pose};
 use sim_bridge::{ArmId, SceneFile, Setup};
 
-/// Offline queries of the sim-bridge world model. Every subcommand prints JSON.
+/// The sim-bridge world model (queries) and the stack's recordings. Every subcommand prints
+/// JSON.
 #[derive(Debug, Parser)]
 #[command(name = "sim-bridge", version, about)]
 pub struct Cli {
@@ -29,6 +33,12 @@ pub enum Command {
     Ik(ik::IkArgs),
     /// Collision check of both arms in a scenario's scene, with a report.
     Check(check::CheckArgs),
+    /// Record a running stack's state, events, paths and loop statistics to MCAP.
+    Record(record::RecordArgs),
+    /// Republish a recording onto an instance (its own by default).
+    Replay(replay::ReplayArgs),
+    /// Export a recording as one CSV per channel.
+    Export(export::ExportArgs),
 }
 
 impl Command {
@@ -38,6 +48,9 @@ impl Command {
             Command::Fk(a) => &a.common,
             Command::Ik(a) => &a.common,
             Command::Check(a) => &a.common,
+            Command::Record(a) => &a.common,
+            Command::Replay(a) => &a.common,
+            Command::Export(a) => &a.common,
         }
     }
 }
@@ -79,6 +92,9 @@ pub fn run(cli: Cli) -> Result<Value> {
         Command::Fk(a) => fk::run(&a),
         Command::Ik(a) => ik::run(&a),
         Command::Check(a) => check::run(&a),
+        Command::Record(a) => record::run(&a),
+        Command::Replay(a) => replay::run(&a),
+        Command::Export(a) => export::run(&a),
     }
 }
 
