@@ -20,7 +20,16 @@ enum Mutation {
 }
 
 const NUMBERS: [&str; 10] = [
-    "nan", "inf", "-inf", "1e308", "-1e308", "0", "-0.0", "1e-320", "99999999999999999999", "-1",
+    "nan",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "0",
+    "-0.0",
+    "1e-320",
+    "99999999999999999999",
+    "-1",
 ];
 
 fn mutation() -> impl Strategy<Value = Mutation> {
@@ -28,11 +37,28 @@ fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
         (0..n, any::<u8>()).prop_map(|(at, byte)| Mutation::Flip { at, byte }),
         (0..n, 1..200usize).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (0..n, prop::sample::select(vec![
-            "[", "]", "=", "\"", "\n", "[[scenarios]]\n", "[[setups]]\n", "x = 1\n", "{", "'''",
-            "\u{0}", "é", "#",
-        ]))
-        .prop_map(|(at, t)| Mutation::Insert { at, text: t.to_string() }),
+        (
+            0..n,
+            prop::sample::select(vec![
+                "[",
+                "]",
+                "=",
+                "\"",
+                "\n",
+                "[[scenarios]]\n",
+                "[[setups]]\n",
+                "x = 1\n",
+                "{",
+                "'''",
+                "\u{0}",
+                "é",
+                "#",
+            ])
+        )
+            .prop_map(|(at, t)| Mutation::Insert {
+                at,
+                text: t.to_string()
+            }),
         (0..n, 1..400usize).prop_map(|(at, len)| Mutation::Duplicate { at, len }),
         (0..n).prop_map(|at| Mutation::Truncate { at }),
         (0..400usize, prop::sample::select(NUMBERS.to_vec()))
@@ -53,7 +79,11 @@ fn apply(src: &str, m: &Mutation) -> String {
     let mut bytes = src.as_bytes().to_vec();
     match m {
         Mutation::Flip { at, byte } => {
-            bytes[*at] = *byte;
+            if bytes.is_empty() {
+                return String::new();
+            }
+            let i = at % bytes.len();
+            bytes[i] = *byte;
             // Invalid UTF-8 cannot reach a &str parser: keep what the lossy conversion makes.
             return String::from_utf8_lossy(&bytes).into_owned();
         }
@@ -79,8 +109,8 @@ fn apply(src: &str, m: &Mutation) -> String {
             let mut chars = src.char_indices().peekable();
             let mut prev = ' ';
             while let Some((_, c)) = chars.next() {
-                let starts = (c.is_ascii_digit() || c == '-')
-                    && matches!(prev, ' ' | '[' | ',' | '=');
+                let starts =
+                    (c.is_ascii_digit() || c == '-') && matches!(prev, ' ' | '[' | ',' | '=');
                 if starts {
                     let mut lit = String::from(c);
                     while let Some(&(_, d)) = chars.peek() {
@@ -127,13 +157,22 @@ proptest! {
 #[test]
 fn the_unmutated_scene_parses_and_the_mutators_change_it() {
     assert!(SceneFile::from_toml_str(DEFAULT_SCENE_TOML).is_ok());
-    let m = Mutation::Number { nth: 3, with: "nan" };
+    let m = Mutation::Number {
+        nth: 3,
+        with: "nan",
+    };
     let out = apply(DEFAULT_SCENE_TOML, &m);
     assert_ne!(out, DEFAULT_SCENE_TOML);
     assert!(out.contains("nan"));
     // A non-finite number where the scene needs a finite one is refused, not accepted.
     let all_nan = (0..60).fold(DEFAULT_SCENE_TOML.to_string(), |s, i| {
-        apply(&s, &Mutation::Number { nth: i, with: "nan" })
+        apply(
+            &s,
+            &Mutation::Number {
+                nth: i,
+                with: "nan",
+            },
+        )
     });
     assert!(SceneFile::from_toml_str(&all_nan).is_err());
 }

@@ -83,6 +83,12 @@ fn the_self_test_fails_on_the_injected_violation_and_loss() {
     assert_eq!(code, Some(1));
     assert_eq!(v["passed"], Value::Bool(false));
     let names: Vec<String> = failed(&v);
-    assert!(names.iter().any(|n| n.starts_with("\"limits\"")), "{names:?}");
-    assert!(names.iter().any(|n| n.starts_with("\"seq.event\"")), "{names:?}");
+    assert!(
+        names.iter().any(|n| n.starts_with("\"limits\"")),
+        "{names:?}"
+    );
+    assert!(
+        names.iter().any(|n| n.starts_with("\"seq.event\"")),
+        "{names:?}"
+    );
 }

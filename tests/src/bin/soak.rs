@@ -45,10 +45,10 @@ use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use shm_types::{
-    ArmMask, ArmState, Command, CommandKind, Event, EventKind, FailReason, Instance,
-    LoopStats, NeedleHolder, OperatingState, Path, PathBuilder, PlanRequest, PlanResult,
-    PlanStatus, Publisher, StepKind, TaskKind, Text, monotonic_ns, validate_event,
-    validate_loop_stats, validate_path,
+    ArmMask, ArmState, Command, CommandKind, Event, EventKind, FailReason, Instance, LoopStats,
+    NeedleHolder, OperatingState, Path, PathBuilder, PlanRequest, PlanResult, PlanStatus,
+    Publisher, StepKind, TaskKind, Text, monotonic_ns, validate_event, validate_loop_stats,
+    validate_path,
 };
 use sim_bridge::collision::World;
 use sim_bridge::metric::joint_limits;
@@ -77,7 +77,10 @@ const RESULT_TIMEOUT: Duration = Duration::from_secs(60);
 const ACK_TIMEOUT: Duration = Duration::from_secs(5);
 
 #[derive(Parser, Debug)]
-#[command(name = "soak", about = "Soak and fault test of the da Vinci motion stack")]
+#[command(
+    name = "soak",
+    about = "Soak and fault test of the da Vinci motion stack"
+)]
 struct Args {
     /// Seconds of work (the faults still pending at the end run after it).
     #[arg(long, default_value_t = 600.0)]
@@ -231,7 +234,9 @@ fn state_thread(
             r.runs.push(s.header.run_id);
         }
         r.limits.observe(&s);
-        if !injected && shared.self_test.load(Ordering::Relaxed) && shared.warm.load(Ordering::Relaxed)
+        if !injected
+            && shared.self_test.load(Ordering::Relaxed)
+            && shared.warm.load(Ordering::Relaxed)
         {
             // Self-test: a copy of a real state with the gripper's first joint past its limit.
             injected = true;
@@ -307,16 +312,23 @@ fn collision_thread(
             Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break,
         };
         let q = [s.arms[0].setpoint_p, s.arms[1].setpoint_p];
-        if checker.as_ref().is_none_or(|(run, _)| *run != s.header.run_id) {
+        if checker
+            .as_ref()
+            .is_none_or(|(run, _)| *run != s.header.run_id)
+        {
             // A new controller run: the plant starts again with the needle in the jaw the
             // state names, at the description's grasp.
-            let holder = NeedleHolder::from_tag(shm_types::Field::new("needle_holder"), s.needle_holder)
-                .ok()
-                .and_then(|h| h.arm())
-                .unwrap_or(setup.needle.held_by);
+            let holder =
+                NeedleHolder::from_tag(shm_types::Field::new("needle_holder"), s.needle_holder)
+                    .ok()
+                    .and_then(|h| h.arm())
+                    .unwrap_or(setup.needle.held_by);
             let mut placement = needle.initial_placement();
             placement.holder = holder;
-            checker = Some((s.header.run_id, MotionChecker::new(&world, q, holder, placement)));
+            checker = Some((
+                s.header.run_id,
+                MotionChecker::new(&world, q, holder, placement),
+            ));
         }
         let rule = known
             .get(&s.path_id)
@@ -443,8 +455,11 @@ fn at_rest(s: &ArmState) -> bool {
 }
 
 fn mode(s: &ArmState) -> Option<OperatingState> {
-    OperatingState::from_tag(shm_types::Field::new("operating_state"), s.arms[0].operating_state)
-        .ok()
+    OperatingState::from_tag(
+        shm_types::Field::new("operating_state"),
+        s.arms[0].operating_state,
+    )
+    .ok()
 }
 
 /// The driver: the daemons, the clients, and what it expects of them.
@@ -506,7 +521,8 @@ impl Driver {
             "soak: [{:7.1} s] FAILED EXPECTATION: {what}",
             self.t0.elapsed().as_secs_f64()
         );
-        self.failures.push(format!("{:.1} s: {what}", self.t0.elapsed().as_secs_f64()));
+        self.failures
+            .push(format!("{:.1} s: {what}", self.t0.elapsed().as_secs_f64()));
     }
 
     fn note(&self, what: &str) {
@@ -516,7 +532,8 @@ impl Driver {
     fn pump(&mut self) {
         while let Ok((r, at)) = self.results_rx.try_recv() {
             if let Some(sent) = self.pending.remove(&r.request_id) {
-                self.h_result.saturating_record(at.saturating_sub(sent).max(1));
+                self.h_result
+                    .saturating_record(at.saturating_sub(sent).max(1));
                 self.results.insert(r.request_id, r);
             }
         }
@@ -534,7 +551,11 @@ impl Driver {
         self.events.clear();
     }
 
-    fn wait_event(&mut self, timeout: Duration, pred: impl Fn(&Event, EventKind) -> bool) -> Option<Event> {
+    fn wait_event(
+        &mut self,
+        timeout: Duration,
+        pred: impl Fn(&Event, EventKind) -> bool,
+    ) -> Option<Event> {
         let deadline = Instant::now() + timeout;
         loop {
             self.pump();
@@ -552,7 +573,11 @@ impl Driver {
         }
     }
 
-    fn wait_state(&mut self, timeout: Duration, pred: impl Fn(&ArmState) -> bool) -> Option<ArmState> {
+    fn wait_state(
+        &mut self,
+        timeout: Duration,
+        pred: impl Fn(&ArmState) -> bool,
+    ) -> Option<ArmState> {
         let deadline = Instant::now() + timeout;
         loop {
             self.pump();
@@ -621,7 +646,9 @@ impl Driver {
     fn follow(&mut self, id: u64, finish: bool) -> Outcome {
         let mut o = Outcome::default();
         let Some(r) = self.wait_result(id, RESULT_TIMEOUT) else {
-            self.fail(format!("request {id}: no PlanResult within {RESULT_TIMEOUT:?}"));
+            self.fail(format!(
+                "request {id}: no PlanResult within {RESULT_TIMEOUT:?}"
+            ));
             return o;
         };
         o.result = Some(r);
@@ -640,7 +667,9 @@ impl Driver {
         let Some(e) = self.wait_event(Duration::from_secs(10), |e, k| {
             e.path_id == pid && matches!(k, EventKind::PathAccepted | EventKind::PathRejected)
         }) else {
-            self.fail(format!("path {pid:x}: neither accepted nor rejected within 10 s"));
+            self.fail(format!(
+                "path {pid:x}: neither accepted nor rejected within 10 s"
+            ));
             return o;
         };
         if e.kind == EventKind::PathRejected.tag() {
@@ -657,7 +686,9 @@ impl Driver {
         if finish {
             let limit = Duration::from_secs_f64(r.stats.execution_s * 3.0 + 15.0);
             if self
-                .wait_event(limit, |e, k| e.path_id == pid && k == EventKind::PathFinished)
+                .wait_event(limit, |e, k| {
+                    e.path_id == pid && k == EventKind::PathFinished
+                })
                 .is_some()
             {
                 o.finished = true;
@@ -787,9 +818,13 @@ impl Driver {
                 holder_name(after.needle_holder)
             );
             if before.needle_holder == after.needle_holder {
-                self.fail(format!("handoff {id} finished but the needle stayed ({dir})"));
+                self.fail(format!(
+                    "handoff {id} finished but the needle stayed ({dir})"
+                ));
             } else if self
-                .wait_event(Duration::from_millis(200), |_, k| k == EventKind::NeedleTransferred)
+                .wait_event(Duration::from_millis(200), |_, k| {
+                    k == EventKind::NeedleTransferred
+                })
                 .is_none()
             {
                 self.fail(format!("handoff {id}: no NeedleTransferred event"));
@@ -931,7 +966,8 @@ impl Driver {
         }
         if let Some(s2) = self.shared.latest()
             && s2.header.run_id == s.header.run_id
-            && (s2.arms[1].setpoint_p != s.arms[1].setpoint_p || s2.path_id != 0 && s2.path_id != s.path_id)
+            && (s2.arms[1].setpoint_p != s.arms[1].setpoint_p
+                || s2.path_id != 0 && s2.path_id != s.path_id)
         {
             self.fail("the arms moved while e-stopped".into());
         }
@@ -951,37 +987,58 @@ impl Driver {
         let nan = f64::NAN;
         let cases: [(&str, Box<dyn Fn(&mut PlanRequest)>); 8] = [
             ("task tag 99", Box::new(|m| m.task = 99)),
-            ("NaN goal", Box::new(move |m| {
-                m.task = TaskKind::JointGoal.tag();
-                m.arm_mask = ArmMask::GRIPPER.bits();
-                m.joint_goal[1] = [nan; 5];
-            })),
-            ("goal outside the limits", Box::new(|m| {
-                m.task = TaskKind::JointGoal.tag();
-                m.arm_mask = ArmMask::GRIPPER.bits();
-                m.joint_goal[1] = [100.0; 5];
-            })),
-            ("arm mask 12", Box::new(|m| {
-                m.task = TaskKind::JointGoal.tag();
-                m.arm_mask = 12;
-            })),
-            ("unknown scenario", Box::new(|m| {
-                m.task = TaskKind::Handoff.tag();
-                m.scenario = Text::from_str_truncated("no_such_scenario");
-            })),
-            ("empty scenario", Box::new(|m| {
-                m.task = TaskKind::Handoff.tag();
-                m.scenario = Text::default();
-            })),
-            ("unknown flags", Box::new(|m| {
-                m.task = TaskKind::Handoff.tag();
-                m.flags = 0x8000_0000;
-            })),
-            ("tip goal NaN", Box::new(move |m| {
-                m.task = TaskKind::TipGoal.tag();
-                m.arm_mask = ArmMask::GRIPPER.bits();
-                m.tip_goal = [nan, 0.0, 0.0];
-            })),
+            (
+                "NaN goal",
+                Box::new(move |m| {
+                    m.task = TaskKind::JointGoal.tag();
+                    m.arm_mask = ArmMask::GRIPPER.bits();
+                    m.joint_goal[1] = [nan; 5];
+                }),
+            ),
+            (
+                "goal outside the limits",
+                Box::new(|m| {
+                    m.task = TaskKind::JointGoal.tag();
+                    m.arm_mask = ArmMask::GRIPPER.bits();
+                    m.joint_goal[1] = [100.0; 5];
+                }),
+            ),
+            (
+                "arm mask 12",
+                Box::new(|m| {
+                    m.task = TaskKind::JointGoal.tag();
+                    m.arm_mask = 12;
+                }),
+            ),
+            (
+                "unknown scenario",
+                Box::new(|m| {
+                    m.task = TaskKind::Handoff.tag();
+                    m.scenario = Text::from_str_truncated("no_such_scenario");
+                }),
+            ),
+            (
+                "empty scenario",
+                Box::new(|m| {
+                    m.task = TaskKind::Handoff.tag();
+                    m.scenario = Text::default();
+                }),
+            ),
+            (
+                "unknown flags",
+                Box::new(|m| {
+                    m.task = TaskKind::Handoff.tag();
+                    m.flags = 0x8000_0000;
+                }),
+            ),
+            (
+                "tip goal NaN",
+                Box::new(move |m| {
+                    m.task = TaskKind::TipGoal.tag();
+                    m.arm_mask = ArmMask::GRIPPER.bits();
+                    m.tip_goal = [nan, 0.0, 0.0];
+                }),
+            ),
         ];
         let pick = self.rng.random_range(0..cases.len());
         for (k, (what, fill)) in cases.iter().enumerate() {
@@ -1111,7 +1168,9 @@ impl Driver {
             // The current path finishes, then the arms hold.
             let limit = Duration::from_secs_f64(r.stats.execution_s * 3.0 + 15.0);
             if self
-                .wait_event(limit, |e, k| e.path_id == pid && k == EventKind::PathFinished)
+                .wait_event(limit, |e, k| {
+                    e.path_id == pid && k == EventKind::PathFinished
+                })
                 .is_none()
             {
                 self.fail("the path running at the planner's death did not finish".into());
@@ -1148,7 +1207,8 @@ impl Driver {
         self.controller.kill9()?;
         self.spawn_controller()?;
         self.restarted(0);
-        let Some(s) = self.wait_state(Duration::from_secs(30), |s| s.header.run_id != old_run) else {
+        let Some(s) = self.wait_state(Duration::from_secs(30), |s| s.header.run_id != old_run)
+        else {
             self.fail("no state from the restarted controller within 30 s".into());
             return Ok((true, "restarted controller sent no state".into()));
         };
@@ -1166,9 +1226,9 @@ impl Driver {
             self.fail("no heartbeat from the restarted controller".into());
         }
         self.excluded.push((t_kill, monotonic_ns() + 2_000_000_000));
-        let reset = (0..2).all(|a| {
-            (0..5).all(|j| (s.arms[a].setpoint_p[j] - self.start_q[a][j]).abs() < 1e-9)
-        }) && s.needle_holder == NeedleHolder::NeedleArm.tag()
+        let reset = (0..2)
+            .all(|a| (0..5).all(|j| (s.arms[a].setpoint_p[j] - self.start_q[a][j]).abs() < 1e-9))
+            && s.needle_holder == NeedleHolder::NeedleArm.tag()
             && mode(&s) == Some(OperatingState::Enabled);
         if !reset {
             self.fail("the restarted controller is not Enabled at the scenario start".into());
@@ -1185,7 +1245,9 @@ impl Driver {
                 ok = true;
                 break;
             }
-            if o.result.is_some_and(|r| r.reason != FailReason::ControllerUnavailable.tag()) {
+            if o.result
+                .is_some_and(|r| r.reason != FailReason::ControllerUnavailable.tag())
+            {
                 break;
             }
             std::thread::sleep(Duration::from_millis(500));
@@ -1256,7 +1318,8 @@ impl Driver {
         let mut there = here;
         there[0] += 0.05;
         let valid = |pid: u64| -> Result<Path> {
-            let mut b = PathBuilder::new(pid, pid, SCENARIO).for_controller(run, tick, self.robot_hash);
+            let mut b =
+                PathBuilder::new(pid, pid, SCENARIO).for_controller(run, tick, self.robot_hash);
             b.moves(ArmMask::GRIPPER, [&here[..], &there[..], &here[..]], 0)?;
             Ok(b.build())
         };
@@ -1342,7 +1405,10 @@ impl Driver {
         {
             self.fail("something moved or changed state after the garbage paths".into());
         }
-        Ok((true, format!("{rejected}/{n} rejected; reasons {}", reasons.join(", "))))
+        Ok((
+            true,
+            format!("{rejected}/{n} rejected; reasons {}", reasons.join(", ")),
+        ))
     }
 
     fn fault_stall(&mut self) -> Result<(bool, String)> {
@@ -1371,7 +1437,8 @@ impl Driver {
         // A request is refused with the reason while faulted.
         let id = self.request(|m| m.task = TaskKind::ScenarioStart.tag())?;
         let refused = self.wait_result(id, RESULT_TIMEOUT).is_some_and(|r| {
-            r.status == PlanStatus::Rejected.tag() && r.reason == FailReason::ControllerNotReady.tag()
+            r.status == PlanStatus::Rejected.tag()
+                && r.reason == FailReason::ControllerNotReady.tag()
         });
         if !refused {
             self.fail("a request while faulted was not refused as ControllerNotReady".into());
@@ -1464,12 +1531,16 @@ impl Driver {
                         self.fail(format!("unshare -m refused: {line}"));
                         return (false, line);
                     }
-                    self.fail(format!("controller with {size} of /dev/shm: {what}: {line}"));
+                    self.fail(format!(
+                        "controller with {size} of /dev/shm: {what}: {line}"
+                    ));
                     out.push(format!("{size}: {what}"));
                 }
                 None => {
                     ok = false;
-                    self.fail(format!("controller with {size} of /dev/shm ran on for 30 s"));
+                    self.fail(format!(
+                        "controller with {size} of /dev/shm ran on for 30 s"
+                    ));
                     out.push(format!("{size}: did not refuse"));
                 }
             }
@@ -1485,7 +1556,10 @@ impl Driver {
         if base_now && !self.shared.warm.load(Ordering::Relaxed) {
             self.shared.warm.store(true, Ordering::Relaxed);
         }
-        for (i, pid) in [self.controller.pid(), self.planner.pid()].into_iter().enumerate() {
+        for (i, pid) in [self.controller.pid(), self.planner.pid()]
+            .into_iter()
+            .enumerate()
+        {
             if let Some(v) = rss_kib(pid) {
                 self.rss[i].sample(v, base_now);
             }
@@ -1590,7 +1664,12 @@ fn run() -> Result<bool> {
     )?;
     wait_for_heartbeat(&t, shm_types::Role::Controller, Duration::from_secs(20))
         .context("the controller did not start")?;
-    let planner = Daemon::spawn("planner", &instance, &[], Some(&a.log_dir.join("planner-1.log")))?;
+    let planner = Daemon::spawn(
+        "planner",
+        &instance,
+        &[],
+        Some(&a.log_dir.join("planner-1.log")),
+    )?;
     wait_for_heartbeat(&t, shm_types::Role::Planner, Duration::from_secs(20))
         .context("the planner did not start")?;
     let t_start_ns = monotonic_ns();
@@ -1716,7 +1795,9 @@ fn run() -> Result<bool> {
                 o.runs(),
                 o.lost,
                 o.reordered,
-                o.first_problem.as_ref().map_or(String::new(), |p| format!("; first: {p}"))
+                o.first_problem
+                    .as_ref()
+                    .map_or(String::new(), |p| format!("; first: {p}"))
             ),
         );
     };
@@ -1727,18 +1808,27 @@ fn run() -> Result<bool> {
     v.check(
         "commands.acknowledged",
         d.commands_sent > 0 && d.commands_unacked == 0,
-        format!("{} sent, {} not acknowledged within {ACK_TIMEOUT:?}", d.commands_sent, d.commands_unacked),
+        format!(
+            "{} sent, {} not acknowledged within {ACK_TIMEOUT:?}",
+            d.commands_sent, d.commands_unacked
+        ),
     );
     let sent = d.counts.get("requests_sent").copied().unwrap_or(0);
     v.check(
         "requests.answered",
         sent > 0 && unanswered.is_empty(),
-        format!("{sent} sent, {} unanswered within {RESULT_TIMEOUT:?}", unanswered.len()),
+        format!(
+            "{sent} sent, {} unanswered within {RESULT_TIMEOUT:?}",
+            unanswered.len()
+        ),
     );
     v.check(
         "requests.bad_refused",
         d.bad_requests > 0 && d.bad_requests_ok == d.bad_requests,
-        format!("{}/{} malformed requests refused with a reason, no path", d.bad_requests_ok, d.bad_requests),
+        format!(
+            "{}/{} malformed requests refused with a reason, no path",
+            d.bad_requests_ok, d.bad_requests
+        ),
     );
     v.check(
         "arm_state.flow",
@@ -1780,8 +1870,14 @@ fn run() -> Result<bool> {
         d.excluded.iter().any(|&(a, b)| a0 <= b && a <= b0)
     };
     let kept: Vec<&Window> = mon.windows.iter().filter(|w| !excluded(w)).collect();
-    let (ticks, missed) = kept.iter().fold((0u64, 0u64), |(t, m), w| (t + w.ticks, m + w.missed));
-    let share = if ticks > 0 { missed as f64 / ticks as f64 } else { 1.0 };
+    let (ticks, missed) = kept
+        .iter()
+        .fold((0u64, 0u64), |(t, m), w| (t + w.ticks, m + w.missed));
+    let share = if ticks > 0 {
+        missed as f64 / ticks as f64
+    } else {
+        1.0
+    };
     v.check(
         "loop.missed_ticks",
         ticks > 0 && share <= MISSED_BOUND,
@@ -1807,7 +1903,10 @@ fn run() -> Result<bool> {
         v.check(
             &format!("fds.{name}"),
             f.samples >= 3 && f.growth().is_some_and(|x| x <= 0),
-            format!("open fds baseline {:?}, max {:?} over {} samples", f.baseline, f.max, f.samples),
+            format!(
+                "open fds baseline {:?}, max {:?} over {} samples",
+                f.baseline, f.max, f.samples
+            ),
         );
     }
     v.check(
@@ -1841,7 +1940,8 @@ fn run() -> Result<bool> {
             format!(
                 "{} injected, {survived} survived{}",
                 recs.len(),
-                recs.first().map_or(String::new(), |f| format!("; {}", f.detail))
+                recs.first()
+                    .map_or(String::new(), |f| format!("; {}", f.detail))
             ),
         );
     }
@@ -1873,11 +1973,24 @@ fn run() -> Result<bool> {
         if d.failures.is_empty() {
             "every expectation of the work mix and the faults held".to_string()
         } else {
-            format!("{} failed: {}", d.failures.len(), d.failures.iter().take(5).cloned().collect::<Vec<_>>().join(" | "))
+            format!(
+                "{} failed: {}",
+                d.failures.len(),
+                d.failures
+                    .iter()
+                    .take(5)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(" | ")
+            )
         },
     );
     if let Some(ok) = load_ok {
-        v.check("load", ok, format!("{cpus} busy threads pinned at nice 19 / SCHED_IDLE: granted {ok}"));
+        v.check(
+            "load",
+            ok,
+            format!("{cpus} busy threads pinned at nice 19 / SCHED_IDLE: granted {ok}"),
+        );
     }
     let elapsed = d.t0.elapsed().as_secs_f64();
     let mut summary = json!({
@@ -1908,12 +2021,20 @@ fn run() -> Result<bool> {
     v.check(
         "shm.leftovers",
         leftovers.is_empty(),
-        format!("{} files of the instance left after the stop: {:?}", leftovers.len(), leftovers.iter().take(3).collect::<Vec<_>>()),
+        format!(
+            "{} files of the instance left after the stop: {:?}",
+            leftovers.len(),
+            leftovers.iter().take(3).collect::<Vec<_>>()
+        ),
     );
     let passed = v.passed();
     summary["checks"] = v.to_json();
     summary["passed"] = json!(passed);
-    println!("\nsoak: {} after {elapsed:.0} s\n{}", if passed { "PASSED" } else { "FAILED" }, v.table());
+    println!(
+        "\nsoak: {} after {elapsed:.0} s\n{}",
+        if passed { "PASSED" } else { "FAILED" },
+        v.table()
+    );
     println!(
         "latency: request->result {}; ArmState delivery {}",
         summary["latency"]["request_to_result"], summary["latency"]["arm_state_delivery"]
