@@ -29,6 +29,8 @@ pub const CORRIDOR_RESOLUTION: f64 = 0.001;
 /// check covers the executed swept volume exactly, plus the sampling gap. (The planner
 /// inflates by the description's corridor `delta` as well, so its paths pass with margin.)
 pub const EXECUTED_DEVIATION: f64 = 0.0;
+/// How much finer a stretch is re-checked when a coarse sample fails only by its inflation.
+const FINE: f64 = 10.0;
 
 /// Why a path was refused. `code()` goes into `Event::reason`, the detail into `Event::detail`.
 #[derive(Debug, Clone, PartialEq)]
@@ -253,6 +255,8 @@ pub fn check_corridor(
     let weights = setup.corridor.joint_weights;
     let res = CORRIDOR_RESOLUTION;
     let bound = |arm: ArmId| cartesian_bound(setup, arm, EXECUTED_DEVIATION + 0.5 * res);
+    let fine_bound =
+        |arm: ArmId| cartesian_bound(setup, arm, EXECUTED_DEVIATION + 0.5 * res / FINE);
     let mut checker = MotionChecker::new(world, *setpoint, placement.holder, placement);
     let mut q = *setpoint;
     let collide = |si: usize, c: sim_bridge::motion_check::MotionCollision| Rejection::Collision {
@@ -301,7 +305,30 @@ pub fn check_corridor(
                     }
                 }
                 if let Some(c) = checker.step(&x, rule, inflate) {
-                    return Err(collide(si, c));
+                    // The inflation covers half a step on each side and may be the only
+                    // contact (a pose that clears by less than it): cover that stretch
+                    // again with ten times finer samples and a tenth of the inflation.
+                    let fine = |arm: ArmId| {
+                        if inflate[arm.index()] > 0.0 {
+                            fine_bound(arm)
+                        } else {
+                            0.0
+                        }
+                    };
+                    let fine_inflate = [fine(ArmId::Needle), fine(ArmId::Gripper)];
+                    let h = 1.0 / n as f64;
+                    for m in 0..=FINE as usize {
+                        let t = (s - 0.5 * h + h * m as f64 / FINE).clamp(0.0, 1.0);
+                        let mut y = from;
+                        for arm in 0..2 {
+                            for j in 0..5 {
+                                y[arm][j] = from[arm][j] + t * (to[arm][j] - from[arm][j]);
+                            }
+                        }
+                        if checker.peek(&y, rule, fine_inflate).is_some() {
+                            return Err(collide(si, c));
+                        }
+                    }
                 }
             }
             q = to;

@@ -184,6 +184,8 @@ pub struct ControllerCore {
     commanded: JointState,
     /// (path_id, request_id) of the path last started.
     active: (u64, u64),
+    /// A grasp to judge when its step ends: (receiver, step).
+    grasp_check: Option<(ArmId, usize)>,
 }
 
 impl ControllerCore {
@@ -217,6 +219,7 @@ impl ControllerCore {
                 ..Default::default()
             },
             active: (0, 0),
+            grasp_check: None,
         }
     }
 
@@ -538,11 +541,23 @@ impl ControllerCore {
                 self.emit(e);
             }
             Happening::StepFinished(i) => {
+                if let Some((receiver, step)) = self.grasp_check.take()
+                    && step == i
+                {
+                    self.check_handoff(receiver, i);
+                }
                 let mut e = self.event(EventKind::StepFinished);
                 e.step = i as u32;
                 self.emit(e);
             }
             Happening::JawReached(arm, i, closed) => {
+                // A jaw that closed onto the needle held by the other arm: judge the grasp
+                // when its dwell ends.
+                if closed && matches!(self.holder, Holder::Arm(h) if h != arm)
+                    || matches!(self.holder, Holder::Both { to, .. } if to == arm)
+                {
+                    self.grasp_check = Some((arm, i));
+                }
                 let mut e = self.event(if closed {
                     EventKind::JawClosed
                 } else {
@@ -584,6 +599,39 @@ impl ControllerCore {
                 self.fault(fault_code::GENERATOR, "the generator refused a line");
             }
         }
+    }
+
+    /// The handoff success check (DESIGN.md tolerances) on the measured joints and the
+    /// plant's own needle, reported as a `HandoffChecked` event.
+    fn check_handoff(&mut self, receiver: ArmId, step: usize) {
+        let placement = *self.plant.placement();
+        let holder = placement.holder;
+        if holder == receiver && !matches!(self.holder, Holder::Both { .. }) {
+            return;
+        }
+        let giver = receiver.other();
+        let check = sim_bridge::handoff::check_success(
+            self.plant.robot(),
+            self.plant.needle_model(),
+            &placement,
+            &self.measured.p[giver.index()],
+            &self.measured.p[receiver.index()],
+        );
+        let mut e = self.event(EventKind::HandoffChecked);
+        e.step = step as u32;
+        e.arm = u32::from(receiver.tag());
+        e.value = check.position_error_mm;
+        e.limit = self.plant.robot().setup.handoff.pos_tol * 1e3;
+        e.reason = u32::from(check.success);
+        let _ = write!(
+            e.detail,
+            "position {:.3} mm, axis {:.2} deg, tangent {:.2} deg: {}",
+            check.position_error_mm,
+            check.axis_error_deg,
+            check.tangent_error_deg,
+            if check.success { "success" } else { "failed" }
+        );
+        self.emit(e);
     }
 
     fn check_limits(&mut self) {

@@ -246,8 +246,8 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
             core.fault(fault_code::WATCHDOG, "watchdog: the loop stopped ticking");
         }
         // A whole-process stall (SIGSTOP, a host freeze) stops the watchdog thread too; the
-        // loop sees it in its own wakeup lateness.
-        if tick.lateness_ns() > stall_ns {
+        // loop sees it in how far it woke past the tick that was due (the ticks it skipped).
+        if tick.missed.saturating_mul(period_ns) + tick.lateness_ns() > stall_ns {
             stalls += 1;
             core.fault(
                 fault_code::WATCHDOG,
@@ -304,7 +304,9 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
         let _ = link.snapshots.try_send(Snapshot {
             setpoint: core.executor().setpoint().p,
             placement: *core.plant().placement(),
-            at_rest: core.at_rest() && !core.executor().has_path(),
+            // At rest is enough: a held path is replaced (preemption), and the state
+            // machine has the last word at the start.
+            at_rest: core.at_rest(),
         });
         publish_state(&mut state_pub, &core, tick.index, tick.nominal_ns);
         core.events().drain(|e| {

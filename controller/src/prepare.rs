@@ -109,13 +109,22 @@ pub fn spawn(setup: PreparerSetup) -> Result<(PreparerLink, JoinHandle<Result<()
         stale_snapshots: snap_rx.clone(),
         stop: stop.clone(),
     };
+    let (ready_tx, ready_rx) = crossbeam_channel::bounded::<()>(1);
     let handle = std::thread::Builder::new()
         .name("preparer".into())
-        .spawn(move || run(setup, verdict_tx, spare_rx, snap_rx, stop))
+        .spawn(move || run(setup, verdict_tx, spare_rx, snap_rx, stop, ready_tx))
         .map_err(|source| ControllerError::Io {
             context: "spawning the preparer",
             source,
         })?;
+    // The loop starts publishing its state only once the path subscriber exists, so that a
+    // planner that sees the state finds its path received.
+    if ready_rx.recv_timeout(Duration::from_secs(5)).is_err() {
+        return match handle.join() {
+            Ok(Err(e)) => Err(e),
+            _ => Err(ControllerError::Thread("preparer")),
+        };
+    }
     Ok((link, handle))
 }
 
@@ -125,6 +134,7 @@ fn run(
     spares: Receiver<Box<Program>>,
     snapshots: Receiver<Snapshot>,
     stop: Arc<AtomicBool>,
+    ready: Sender<()>,
 ) -> Result<()> {
     let t = Transport::open(
         &setup.instance,
@@ -135,6 +145,7 @@ fn run(
         },
     )?;
     let paths = t.subscriber::<Path>(4)?;
+    let _ = ready.send(());
     let mut path: Box<Path> = Box::new(shm_types::zeroed());
     while !stop.load(Ordering::Relaxed) {
         let Some(sample) = paths.receive()? else {

@@ -51,6 +51,22 @@ pub struct HandoffCheck {
     pub success: bool,
 }
 
+/// Where on the arc the receiver grasps: `handoff.grasp_s`, unless the holder itself holds
+/// the needle nearer there (after an earlier handoff), in which case the receiver takes the
+/// needle back at `needle.hold_s`. Either way the two jaws grasp different thirds of the arc.
+pub fn receiver_grasp_s(robot: &Robot, needle: &NeedleModel, placement: &NeedlePlacement) -> f64 {
+    let h = &robot.setup.handoff;
+    // The holder's jaw centre (its tool-tip frame origin) in the needle frame.
+    let jaw = placement.tool_from_needle.inverse().pos;
+    let held = (jaw.y.atan2(jaw.x) / needle.desc.arc).clamp(0.0, 1.0);
+    let hold_s = needle.desc.hold_s;
+    if (held - h.grasp_s).abs() < (held - hold_s).abs() {
+        hold_s
+    } else {
+        h.grasp_s
+    }
+}
+
 /// The grasp point and tangent from the holder's joints.
 pub fn grasp_target(
     robot: &Robot,
@@ -60,7 +76,7 @@ pub fn grasp_target(
 ) -> GraspTarget {
     let tool = robot.arm(placement.holder).tool_pose(holder_q);
     let pose = needle.world_pose(placement, &tool);
-    let s = robot.setup.handoff.grasp_s;
+    let s = receiver_grasp_s(robot, needle, placement);
     GraspTarget {
         point: pose.point(&needle.point_local(s)),
         tangent: pose.vector(&needle.tangent_local(s)),

@@ -87,6 +87,41 @@ impl<'w> MotionChecker<'w> {
         self.checked
     }
 
+    /// Checks `q` with the needle where it is now, without moving the tracker (for
+    /// refining a check between states already stepped through).
+    pub fn peek(
+        &self,
+        q: &Joints2,
+        rule: ContactRule,
+        inflate: [f64; 2],
+    ) -> Option<MotionCollision> {
+        let holder = self.plant.holder();
+        let needle = match holder {
+            Holder::Free => None,
+            _ => Some(*self.plant.placement()),
+        };
+        let req = CheckRequest {
+            needle,
+            allowed: rule.allowed(holder),
+            inflate,
+        };
+        if self.world.is_valid(q, &req) {
+            return None;
+        }
+        let report = self.world.check(q, &req);
+        let description = report
+            .first_collision
+            .as_ref()
+            .map(|c| self.world.describe(c))
+            .unwrap_or_else(|| "collision".into());
+        Some(MotionCollision {
+            index: self.checked,
+            q: *q,
+            report,
+            description,
+        })
+    }
+
     /// Moves to `q`, updates the needle, and checks `q` with `rule` and `inflate` (per arm,
     /// m). Returns the collision if there is one.
     pub fn step(

@@ -128,6 +128,9 @@ fn the_needle_changes_hands_only_on_a_real_grasp_then_release() {
         robot.setup.jaw.hold,
     )
     .unwrap();
+    let first =
+        sim_bridge::handoff::receiver_grasp_s(&robot, plant.needle_model(), plant.placement());
+    assert!((first - robot.setup.handoff.grasp_s).abs() < 1e-12);
     // Closing the receiver's jaw far from the needle changes nothing.
     q[1][4] = robot.setup.jaw.hold;
     plant.write(&at_rest(q), 1e-3);
@@ -151,6 +154,10 @@ fn the_needle_changes_hands_only_on_a_real_grasp_then_release() {
     q[0][4] = robot.setup.jaw.open;
     plant.write(&at_rest(q), 1e-3);
     assert_eq!(plant.holder(), Holder::Arm(ArmId::Gripper));
+    // The way back: the needle arm takes it at the third the gripper does not hold.
+    let back =
+        sim_bridge::handoff::receiver_grasp_s(&robot, plant.needle_model(), plant.placement());
+    assert!((back - robot.setup.needle.hold_s).abs() < 1e-12, "{back}");
     let after = plant.needle_world();
     assert!((before.pos - after.pos).norm() < 1e-12);
     // Retract: the needle goes with the gripper.

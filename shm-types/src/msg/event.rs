@@ -58,6 +58,10 @@ wire_enum! {
         PlannerBack = 20,
         /// The controller is shutting down; the arms brake to rest.
         ShuttingDown = 21,
+        /// The handoff success check on the plant's measured state, at the end of a
+        /// grasp's dwell: `value` the position error (mm), `limit` the tolerance (mm),
+        /// `reason` 1 for success and 0 for failure, the angles in `detail`.
+        HandoffChecked = 22,
     }
 }
 
