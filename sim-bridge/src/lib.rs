@@ -74,9 +74,11 @@ pub mod metric;
 pub mod motion_check;
 pub mod needle;
 pub mod plant;
+pub mod plot;
 pub mod recording;
 pub mod robot;
 pub mod scene;
+pub mod urdf;
 
 pub use description::*;
 pub use error::{Error, Result};

@@ -1,7 +1,7 @@
 //! `sim-bridge`: offline queries of the world model (FK, IK, collision check) as JSON.
 //!
-//! Subcommands live in `src/cli/`, one file each; later ones (`record`, `plot`, `replay`,
-//! `urdf`) are added to the [`cli::Command`] enum the same way.
+//! Subcommands live in `src/cli/`, one file each: `fk`, `ik`, `check`, and for recordings
+//! `record`, `replay`, `export`, `plot`, plus `urdf`.
 
 mod cli;
 
@@ -11,6 +11,8 @@ fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();
     let json = args.command.common().json;
     match cli::run(args) {
+        // `urdf` without `--out` printed its XML already.
+        Ok(serde_json::Value::Null) => std::process::ExitCode::SUCCESS,
         Ok(value) => {
             cli::print(&value, json);
             // A query that ran but failed (e.g. IK unreachable) says so in its exit code.

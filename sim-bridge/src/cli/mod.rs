@@ -4,8 +4,10 @@ mod check;
 mod export;
 mod fk;
 mod ik;
+mod plot;
 mod record;
 mod replay;
+mod urdf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -39,6 +41,10 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Export a recording as one CSV per channel.
     Export(export::ExportArgs),
+    /// SVG plots of a recording: joints against limits, jaws, tool paths, the handoff.
+    Plot(plot::PlotArgs),
+    /// A URDF of the loaded setup, for RViz and Foxglove.
+    Urdf(urdf::UrdfArgs),
 }
 
 impl Command {
@@ -51,6 +57,8 @@ impl Command {
             Command::Record(a) => &a.common,
             Command::Replay(a) => &a.common,
             Command::Export(a) => &a.common,
+            Command::Plot(a) => &a.common,
+            Command::Urdf(a) => &a.common,
         }
     }
 }
@@ -95,6 +103,8 @@ pub fn run(cli: Cli) -> Result<Value> {
         Command::Record(a) => record::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Export(a) => export::run(&a),
+        Command::Plot(a) => plot::run(&a),
+        Command::Urdf(a) => urdf::run(&a),
     }
 }
 
