@@ -4,7 +4,8 @@
 #![allow(clippy::unwrap_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use controller::otg::{
     Input, KinState, MAX_DOFS, Otg, Output, PathTimer, Trajectory, WaypointInput,
@@ -12,7 +13,19 @@ use controller::otg::{
 };
 
 struct Counting;
-static ACTIVE: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    /// The window is open on this thread. Per thread, so that the test harness's own
+    /// allocations on other threads (reporting a finished test) are not counted.
+    static ACTIVE: Cell<bool> = const { Cell::new(false) };
+}
+
+fn active() -> bool {
+    ACTIVE.with(Cell::get)
+}
+
+fn set_active(on: bool) {
+    ACTIVE.with(|a| a.set(on));
+}
 static COUNT: AtomicUsize = AtomicUsize::new(0);
 /// The counter is global: the tests of this file take turns.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -20,7 +33,7 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
+        if active() {
             COUNT.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -31,7 +44,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ACTIVE.load(Ordering::Relaxed) {
+        if active() {
             COUNT.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -64,17 +77,63 @@ fn input(dofs: usize, seed: f64) -> Input {
     i
 }
 
+/// Fixture case 1026: its second joint can only take the synchronized duration with a
+/// free-reversal profile, so the window covers that solver too.
+fn reversal_case() -> Input {
+    let mut i = Input {
+        dofs: 2,
+        ..Input::default()
+    };
+    let rows: [[f64; 9]; 2] = [
+        [
+            0.44914466761897964,
+            1.3259876742576173,
+            -5.674414740278266,
+            1.1872687644822295,
+            1.8574751379366714,
+            8.210037118881878,
+            2.414487579759307,
+            9.145606954368656,
+            660.6453684035564,
+        ],
+        [
+            -3.034109821798885,
+            1.590719215544131,
+            -4.712381011400204,
+            -2.88797483108487,
+            -0.9170241027979098,
+            0.0,
+            2.9881466296265264,
+            29.310376870157125,
+            110.01634492551217,
+        ],
+    ];
+    for (k, r) in rows.iter().enumerate() {
+        i.current.position[k] = r[0];
+        i.current.velocity[k] = r[1];
+        i.current.acceleration[k] = r[2];
+        i.target.position[k] = r[3];
+        i.target.velocity[k] = r[4];
+        i.target.acceleration[k] = r[5];
+        i.limits.max_velocity[k] = r[6];
+        i.limits.max_acceleration[k] = r[7];
+        i.limits.max_jerk[k] = r[8];
+    }
+    i
+}
+
 #[test]
 fn calculations_and_cycles_do_not_allocate() {
     let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let inputs: Vec<Input> = (0..50)
+    let mut inputs: Vec<Input> = (0..50)
         .map(|s| input(1 + s % 10, s as f64 * 0.37))
         .collect();
+    inputs.push(reversal_case());
     let mut traj = Trajectory::default();
     let mut otg = Otg::new(0.001);
     let mut out = Output::default();
     COUNT.store(0, Ordering::SeqCst);
-    ACTIVE.store(true, Ordering::SeqCst);
+    set_active(true);
     let mut ok = 0;
     for inp in &inputs {
         ok += usize::from(calculate(inp, &mut traj).is_ok());
@@ -84,7 +143,7 @@ fn calculations_and_cycles_do_not_allocate() {
             out.pass_to_input(&mut i);
         }
     }
-    ACTIVE.store(false, Ordering::SeqCst);
+    set_active(false);
     assert_eq!(ok, inputs.len());
     assert_eq!(
         COUNT.load(Ordering::SeqCst),
@@ -120,7 +179,7 @@ fn a_waypoint_plan_its_evaluation_and_a_path_brake_do_not_allocate() {
     let mut rest = [0.0; MAX_DOFS];
     let mut st = KinState::default();
     COUNT.store(0, Ordering::SeqCst);
-    ACTIVE.store(true, Ordering::SeqCst);
+    set_active(true);
     let planned = WaypointTrajectory::plan(&inp, &mut traj).is_ok();
     let mut timer = PathTimer::new(&traj);
     for i in 0..3000 {
@@ -135,7 +194,7 @@ fn a_waypoint_plan_its_evaluation_and_a_path_brake_do_not_allocate() {
     for _ in 0..2000 {
         st = timer.advance(&traj, 0.001);
     }
-    ACTIVE.store(false, Ordering::SeqCst);
+    set_active(false);
     assert!(planned && traj.duration() > 1.0);
     assert!(st.position[0].is_finite() && rest[0].is_finite());
     assert_eq!(

@@ -13,12 +13,6 @@ fn fixture(name: &str) -> String {
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
 }
 
-/// Cases where our synchronized duration is longer than Ruckig's by more than 1e-6: a
-/// non-limiting joint's feasible set has durations our step-2 family does not reach (see
-/// docs/otg.md, "Known gaps"). Listed so that any *new* regression fails the test, and
-/// bounded so that these cannot get worse unnoticed.
-const KNOWN_SYNC_GAPS: [(u64, f64); 3] = [(1026, 1.09), (1663, 1.10), (1883, 1.18)];
-
 #[test]
 fn fixtures_match_ruckig() {
     let cases: Vec<Case> = fixture("cases.jsonl")
@@ -65,10 +59,9 @@ fn fixtures_match_ruckig() {
         };
         // Ruckig is time-optimal in its family: anything noticeably shorter is a bug.
         assert!(q >= 1.0 - 1e-6, "case {}: ratio {q}", c.id);
-        match KNOWN_SYNC_GAPS.iter().find(|g| g.0 == c.id) {
-            Some(&(_, bound)) => assert!(q <= bound, "case {}: ratio {q} > {bound}", c.id),
-            None => assert!(q <= 1.0 + 1e-6, "case {}: ratio {q}", c.id),
-        }
+        // Never longer either: the free-reversal step-2 family closes the former sync gaps
+        // (cases 1026, 1663, 1883 were 1.085, 1.096 and 1.177 before it).
+        assert!(q <= 1.0 + 1e-6, "case {}: ratio {q}", c.id);
         ratios.push(q);
     }
     assert_eq!(ruckig_failed_solved, 7);
@@ -84,5 +77,5 @@ fn fixtures_match_ruckig() {
     );
     assert!(median <= 1.0 + 1e-9, "median {median}");
     assert!(p99 <= 1.0 + 1e-6, "p99 {p99}");
-    assert!(ratios[n - 1] <= 1.2);
+    assert!(ratios[n - 1] <= 1.0 + 1e-6, "max {}", ratios[n - 1]);
 }

@@ -100,10 +100,9 @@ fn random_cases_hold_limits_and_reach_target() {
     }
 }
 
-/// Known gap (docs/otg.md): a few single-joint states on the tail of a profile are not in
-/// our families, so re-planning from them predicts slightly more than the remaining time.
-/// Measured with this seed: see the bound below; any regression fails.
-const KNOWN_NON_MONOTONIC: usize = 1;
+/// Measured with this seed: 0 of 8000 (the one state the direct branches used to miss, a
+/// piece end with a residual of one position ulp, is now an end root).
+const KNOWN_NON_MONOTONIC: usize = 0;
 
 #[test]
 fn single_joint_remaining_time_is_monotonic() {

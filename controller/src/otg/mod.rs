@@ -16,7 +16,8 @@
 //! - [`transfer`]: the time-optimal velocity transfer, the building block of all profiles.
 //! - [`family`]: the profile families of one joint.
 //! - [`roots`]: allocation-free root finding for them.
-//! - [`step1`]: one joint's feasible durations; [`step2`]: a profile of a given duration.
+//! - [`step1`]: one joint's feasible durations; [`step2`]: a profile of a given duration;
+//!   [`reversal`]: the fixed-duration family with a free reversal acceleration.
 //! - [`brake`]: the brake pre-phase.
 //! - [`sync`]: validation, synchronization, [`Trajectory`].
 //! - [`online`]: the per-cycle [`Otg`] interface.
@@ -31,6 +32,7 @@ pub mod family;
 pub mod online;
 pub mod path_timer;
 pub mod profile;
+pub mod reversal;
 pub mod roots;
 pub mod step1;
 pub mod step2;

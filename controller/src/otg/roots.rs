@@ -184,7 +184,15 @@ pub fn find_roots(
         gv[i] = g(th[i]);
     }
     for i in 0..=SAMPLES {
-        if gv[i].abs() <= tol {
+        // A piece end is a profile boundary (a phase of zero length: the tail of a profile
+        // whose first arc has just been passed, the 1 kHz re-plan case). Its residual is the
+        // rounding of the absolute position, so it counts within the touch tolerance.
+        let lim = if i == 0 || i == SAMPLES {
+            touch_tol
+        } else {
+            tol
+        };
+        if gv[i].abs() <= lim {
             out.push(map(lo, hi, th[i]));
         }
     }
@@ -222,10 +230,8 @@ pub fn find_roots(
             continue;
         }
         if i == 0 || i == SAMPLES {
-            // A minimum at a piece end: only an end root (within the touch tolerance) counts.
-            if fi.abs() <= touch_tol {
-                out.push(map(lo, hi, th[i]));
-            }
+            // A minimum at a piece end: only an end root (within the touch tolerance, pushed
+            // above) counts.
             continue;
         }
         let a = if i > 0 { th[i - 1] } else { 0.0 };

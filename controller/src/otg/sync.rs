@@ -10,6 +10,7 @@
 use super::brake::brake;
 use super::family::Dof;
 use super::profile::{Profile, Pva};
+use super::reversal::{self, Reversal};
 use super::step1::{Feasible, feasible, single_arc};
 use super::step2::build;
 use super::transfer::stop_velocity;
@@ -195,6 +196,35 @@ struct Work {
     dof: [Option<Dof>; MAX_DOFS],
     feas: [Option<Feasible>; MAX_DOFS],
     t_brake: [f64; MAX_DOFS],
+    /// A free-reversal profile found for the current candidate (joint, duration).
+    rev: [Option<(f64, Reversal)>; MAX_DOFS],
+}
+
+impl Work {
+    /// Whether joint `k` can take duration `t` (absolute, including its brake): one of its
+    /// components contains it, or a free-reversal profile of exactly that duration exists
+    /// (remembered for step 2).
+    fn contains(&mut self, k: usize, t: f64, eps: f64) -> bool {
+        let (Some(f), Some(d)) = (&self.feas[k], &self.dof[k]) else {
+            return true;
+        };
+        let tk = t - self.t_brake[k];
+        if f.find(tk, eps).is_some() {
+            return true;
+        }
+        if let Some((tr, _)) = self.rev[k]
+            && tr == tk
+        {
+            return true;
+        }
+        match reversal::solve(d, tk) {
+            Some(r) => {
+                self.rev[k] = Some((tk, r));
+                true
+            }
+            None => false,
+        }
+    }
 }
 
 /// Calculates the time-optimal synchronized trajectory for `input` into `out`.
@@ -216,6 +246,7 @@ pub fn calculate(input: &Input, out: &mut Trajectory) -> Result<(), OtgError> {
         dof: [None; MAX_DOFS],
         feas: [None; MAX_DOFS],
         t_brake: [0.0; MAX_DOFS],
+        rev: [None; MAX_DOFS],
     };
     out.dofs = n;
     out.limiting = None;
@@ -281,10 +312,9 @@ pub fn calculate(input: &Input, out: &mut Trajectory) -> Result<(), OtgError> {
     let mut found = false;
     for _ in 0..(MAX_DOFS * super::step1::MAX_COMPONENTS + 2) {
         let eps = 1e-11 * (1.0 + t);
-        let all = (0..n).all(|k| match &w.feas[k] {
-            Some(f) => f.find(t - w.t_brake[k], eps).is_some(),
-            None => true,
-        });
+        // Cheap test first (components of every joint), then the free-reversal solve only for
+        // the joints that miss.
+        let all = (0..n).all(|k| w.contains(k, t, eps));
         if all {
             found = true;
             break;
@@ -331,7 +361,13 @@ pub fn calculate(input: &Input, out: &mut Trajectory) -> Result<(), OtgError> {
         let tk = t - w.t_brake[k];
         let ok = match f.find(tk, eps) {
             Some(c) => build(d, c, tk, &mut out.profiles[k]),
-            None => false,
+            None => match w.rev[k] {
+                Some((tr, r)) if tr == tk => reversal::build(d, r, tk, &mut out.profiles[k]),
+                _ => match reversal::solve(d, tk) {
+                    Some(r) => reversal::build(d, r, tk, &mut out.profiles[k]),
+                    None => false,
+                },
+            },
         };
         if !ok {
             return Err(OtgError::Internal {
