@@ -4,8 +4,9 @@
 
 use controller::otg::eval::{Case, replan, replan_cases};
 
-/// Measured: 230 of 232 arrive (seed 4).
-const KNOWN_NOT_ARRIVED: usize = 2;
+/// Measured: 232 of 232 arrive (seed 4); before the profile-tail start and the piece-end
+/// roots, 230.
+const KNOWN_NOT_ARRIVED: usize = 0;
 
 #[test]
 fn replan_loop_single_joint() {
@@ -43,7 +44,6 @@ fn replan_loop_single_joint() {
         "single-joint re-plan: {run} run, {arrived} arrived, {consistent} with max_jump <= 1e-6"
     );
     assert!(run >= 100);
-    // Known gap (docs/otg.md): 2 of these 232 cases hit a state outside our families.
     assert!(
         run - arrived <= KNOWN_NOT_ARRIVED,
         "{arrived} of {run} arrived"

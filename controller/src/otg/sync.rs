@@ -11,7 +11,7 @@ use super::brake::brake;
 use super::family::Dof;
 use super::profile::{Profile, Pva};
 use super::reversal::{self, Reversal};
-use super::step1::{Feasible, feasible, single_arc};
+use super::step1::{Feasible, Kind, feasible, single_arc};
 use super::step2::build;
 use super::transfer::stop_velocity;
 use super::types::{Field, Input, KinState, MAX_DOFS, OtgError};
@@ -241,6 +241,37 @@ impl Work {
 /// No allocation; a few µs per joint (see docs/otg.md for measured figures).
 pub fn calculate(input: &Input, out: &mut Trajectory) -> Result<(), OtgError> {
     validate(input)?;
+    match calculate_with(input, out, true) {
+        // Following profile tails (below) restricts a joint to isolated durations; if the
+        // joints then have no common duration, brake those joints instead.
+        Err(OtgError::Internal { .. }) => calculate_with(input, out, false),
+        r => r,
+    }
+}
+
+/// The profiles from `d`'s start that never bring the acceleration to zero (direct
+/// branches, a single arc), or None. A state whose stop velocity is beyond vmax but whose
+/// target has a non-zero acceleration can lie on such a tail (the last arcs of a profile
+/// towards that target): its velocity is monotone between v0 and vf, so within the limits,
+/// and braking would throw the rest of the trajectory away.
+fn profile_tail(d: &Dof) -> Option<Feasible> {
+    let slack = 1.0 + TARGET_SLACK;
+    if d.start.a.abs() > d.amax * slack || d.start.v.abs() > d.vmax * slack {
+        return None;
+    }
+    let all = feasible(d);
+    let mut f = Feasible::empty();
+    for c in &all.comps[..all.n] {
+        if matches!(c.kind, Kind::Direct(_) | Kind::Arc { .. }) {
+            f.push(*c);
+        }
+    }
+    (f.n > 0).then_some(f)
+}
+
+/// [`calculate`] after validation; `tails` allows following a profile tail instead of
+/// braking.
+fn calculate_with(input: &Input, out: &mut Trajectory, tails: bool) -> Result<(), OtgError> {
     let n = input.dofs;
     let mut w = Work {
         dof: [None; MAX_DOFS],
@@ -284,10 +315,16 @@ pub fn calculate(input: &Input, out: &mut Trajectory) -> Result<(), OtgError> {
                     f.push(c);
                     (d0, f)
                 }
-                None => {
-                    let d = Dof::new(after, target, vm, am, jm);
-                    (d, feasible(&d))
-                }
+                None => match tails.then(|| profile_tail(&d0)).flatten() {
+                    Some(f) => {
+                        out.profiles[k] = Profile::new(cur);
+                        (d0, f)
+                    }
+                    None => {
+                        let d = Dof::new(after, target, vm, am, jm);
+                        (d, feasible(&d))
+                    }
+                },
             }
         };
         w.t_brake[k] = out.profiles[k].duration();
