@@ -130,14 +130,6 @@ pub fn run(setup: DaemonSetup) -> Result<ExitReport, PlannerError> {
     let run_id = t.run_id();
     let served = Arc::new(AtomicU64::new(0));
     let stop = Arc::new(AtomicBool::new(false));
-    let beat = spawn_heartbeat(
-        setup.instance.clone(),
-        run_id,
-        robot_hash,
-        setup.config.heartbeat_hz,
-        served.clone(),
-        stop.clone(),
-    )?;
     let requests = t.subscriber::<PlanRequest>(64)?;
     let mut d = Daemon {
         cfg: setup.config.clone(),
@@ -164,6 +156,16 @@ pub fn run(setup: DaemonSetup) -> Result<ExitReport, PlannerError> {
         served: 0,
         published: 0,
     };
+    // The heartbeat starts last: a client that sees it finds every port of the daemon there
+    // (requests sent earlier would be lost, since requests keep no history).
+    let beat = spawn_heartbeat(
+        setup.instance.clone(),
+        run_id,
+        robot_hash,
+        setup.config.heartbeat_hz,
+        served.clone(),
+        stop.clone(),
+    )?;
     tracing::info!(
         instance = %setup.instance,
         setup = %s.name,
@@ -290,12 +292,10 @@ impl Daemon {
                         track.pending = None;
                     }
                 }
-                EventKind::PathRejected | EventKind::PathFinished | EventKind::Fault => {
-                    if track.pending.is_some_and(|(id, _)| id == e.path_id)
-                        && v.kind != EventKind::PathFinished
-                    {
-                        track.pending = None;
-                    }
+                EventKind::PathRejected | EventKind::Fault
+                    if track.pending.is_some_and(|(id, _)| id == e.path_id) =>
+                {
+                    track.pending = None;
                 }
                 _ => {}
             }

@@ -53,7 +53,7 @@ pub struct PlannedTask {
 #[derive(Debug, Clone)]
 pub enum TaskOutcome {
     /// A plan.
-    Planned(PlannedTask),
+    Planned(Box<PlannedTask>),
     /// No plan: the reason and a line a user can act on.
     Failed {
         /// The wire reason.
@@ -168,11 +168,11 @@ pub fn plan_task(
                 Ok(h) => {
                     log_candidates(&h);
                     match self_check(&h.plan, world, state, &limits) {
-                        Ok(()) => TaskOutcome::Planned(PlannedTask {
+                        Ok(()) => TaskOutcome::Planned(Box::new(PlannedTask {
                             execution_s: h.execution_s,
                             plan: h.plan.clone(),
                             handoff: Some(h),
-                        }),
+                        })),
                         Err(detail) => failed(FailReason::Internal, detail),
                     }
                 }
@@ -224,11 +224,11 @@ pub fn plan_task(
                 })
                 .collect();
             if arms.is_empty() {
-                return Ok(TaskOutcome::Planned(PlannedTask {
+                return Ok(TaskOutcome::Planned(Box::new(PlannedTask {
                     plan: TaskPlan::default(),
                     handoff: None,
                     execution_s: 0.0,
-                }));
+                })));
             }
             if arms.contains(&holder) && target[holder.index()][4] > drop_limit {
                 return Ok(failed(
@@ -249,11 +249,11 @@ pub fn plan_task(
             plan.legs.push(solved.report);
             let execution_s = crate::daemon_path::plan_execution_time(&plan, &limits, &start)?;
             match self_check(&plan, world, state, &limits) {
-                Ok(()) => TaskOutcome::Planned(PlannedTask {
+                Ok(()) => TaskOutcome::Planned(Box::new(PlannedTask {
                     plan,
                     handoff: None,
                     execution_s,
-                }),
+                })),
                 Err(detail) => failed(FailReason::Internal, detail),
             }
         }

@@ -85,23 +85,23 @@ fn apply(src: &str, m: &Mutation) -> String {
             let i = at % bytes.len();
             bytes[i] = *byte;
             // Invalid UTF-8 cannot reach a &str parser: keep what the lossy conversion makes.
-            return String::from_utf8_lossy(&bytes).into_owned();
+            String::from_utf8_lossy(&bytes).into_owned()
         }
         Mutation::Delete { at, len } => {
             let a = floor(src, *at);
             let b = floor(src, at + len);
-            return format!("{}{}", &src[..a], &src[b..]);
+            format!("{}{}", &src[..a], &src[b..])
         }
         Mutation::Insert { at, text } => {
             let a = floor(src, *at);
-            return format!("{}{text}{}", &src[..a], &src[a..]);
+            format!("{}{text}{}", &src[..a], &src[a..])
         }
         Mutation::Duplicate { at, len } => {
             let a = floor(src, *at);
             let b = floor(src, at + len);
-            return format!("{}{}{}", &src[..b], &src[a..b], &src[b..]);
+            format!("{}{}{}", &src[..b], &src[a..b], &src[b..])
         }
-        Mutation::Truncate { at } => return src[..floor(src, *at)].to_string(),
+        Mutation::Truncate { at } => src[..floor(src, *at)].to_string(),
         Mutation::Number { nth, with } => {
             // Replace the nth numeric literal after an `=` or in an array.
             let mut count = 0;

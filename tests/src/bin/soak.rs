@@ -52,7 +52,7 @@ use shm_types::{
 };
 use sim_bridge::collision::World;
 use sim_bridge::metric::joint_limits;
-use sim_bridge::motion_check::{ContactRule, MotionChecker};
+use sim_bridge::motion_check::MotionChecker;
 use sim_bridge::needle::NeedleModel;
 use sim_bridge::{ArmId, JointLimits, Robot, SceneFile, Setup};
 use tests::floor::ns_histogram;
@@ -343,7 +343,7 @@ fn collision_thread(
             None => r.checked_holder_only += 1,
         }
         if let Some((_, c)) = checker.as_mut()
-            && let Some(hit) = c.step(&q, rule.unwrap_or(ContactRule::default()), [0.0; 2])
+            && let Some(hit) = c.step(&q, rule.unwrap_or_default(), [0.0; 2])
         {
             r.collisions += 1;
             r.first.get_or_insert_with(|| {
@@ -980,12 +980,14 @@ impl Driver {
     }
 
     fn op_bad_requests(&mut self) -> Result<()> {
+        /// Writes one malformation into a request.
+        type Corruption = Box<dyn Fn(&mut PlanRequest)>;
         let Some(before) = self.settle() else {
             return Ok(());
         };
         self.begin();
         let nan = f64::NAN;
-        let cases: [(&str, Box<dyn Fn(&mut PlanRequest)>); 8] = [
+        let cases: [(&str, Corruption); 8] = [
             ("task tag 99", Box::new(|m| m.task = 99)),
             (
                 "NaN goal",
