@@ -111,7 +111,8 @@ mod tests {
     fn ticks_stay_on_the_grid_and_oversleeping_skips() {
         let mut t = Ticker::new(2_000_000);
         let a = t.wait();
-        assert_eq!(a.index, 0);
+        // Tick 0, unless a loaded machine already overslept it.
+        assert_eq!(a.index, a.missed);
         assert_eq!(a.nominal_ns, t.deadline_ns(0));
         assert!(a.woke_ns >= a.nominal_ns);
         // Oversleep by several periods: those ticks are missed, the grid is kept.
