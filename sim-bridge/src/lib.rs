@@ -39,7 +39,15 @@
 //! - Handoff: [`handoff::grasp_target`], [`handoff::handoff_goals`] (pre-grasp and grasp
 //!   through tool-down IK), [`handoff::check_success`] (mm and degrees against the setup's
 //!   tolerances); [`needle::NeedleModel::transfer`] moves the needle to the receiver.
-//! - The `sim-bridge` binary: `fk`, `ik`, `check`, each printing JSON (`--json`: one line).
+//! - Recordings ([`recording`]): MCAP files with one JSON channel and JSON Schema per recorded
+//!   service; [`recording::RecordingWriter`] (`create`, `write`, `finish`),
+//!   [`recording::Recording::read`] (metadata, entries in file order, `canonical` order,
+//!   `arm_states`, `events`, `paths`), and the lossless codec [`recording::codec`].
+//! - Plots ([`plot::write_plots`], hand-written SVG): joints against their limits with
+//!   finite-difference jerk, the jaws, the tool-tip paths among the obstacles with the needle,
+//!   the handoff moment. [`urdf::UrdfModel`]: the setup as URDF, checked against [`fk`].
+//! - The `sim-bridge` binary: `fk`, `ik`, `check`, `record`, `replay`, `export` (CSV), `plot`
+//!   and `urdf`, each printing JSON (`--json`: one line).
 //!
 //! # Measured (this machine, `cargo bench -p sim-bridge --bench kinematics`, criterion)
 //! Median times, 2 shared cores, other builds running:

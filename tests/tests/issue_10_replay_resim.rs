@@ -99,7 +99,11 @@ fn run_recorded(tag: &str, dir: &FsPath, noise_seed: &str) -> PathBuf {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "request failed: {text}");
+    assert!(
+        o.status.success(),
+        "request failed: {text} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     std::thread::sleep(Duration::from_millis(100));
     let summary = stop_recorder(rec);
     assert_eq!(summary["lost"]["event"], 0, "{summary}");

@@ -6,7 +6,9 @@
 //! prints a summary (planning time, path length, execution time, handoff errors and the
 //! control loop's statistics), stops the daemons with SIGTERM and checks that they exit 0
 //! and leave no shared memory behind. Everything goes to `target/demo/`: `summary.json`,
-//! `controller.log`, `planner.log`, `request.out`.
+//! `controller.log`, `planner.log`, `request.out`, and the recording of the handoff,
+//! `handoff.mcap` (written by `sim-bridge record` in its own process), with its plots in
+//! `plots/` (`sim-bridge plot`'s SVGs).
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -79,6 +81,8 @@ fn main() -> Result<()> {
         planner.pid()
     );
 
+    let recording = recording::start(&instance, &out)?;
+
     let t0 = Instant::now();
     let req = Command::new(bin("planner")?)
         .args([
@@ -111,6 +115,7 @@ fn main() -> Result<()> {
             loop_stats = Some(s);
         }
     }
+    let recorded = recording::finish(recording, &out)?;
     let (cst, _) = controller_stop(&mut planner, &mut controller)?;
     // Our own node's files go with our transport.
     drop(stats_sub);
@@ -141,6 +146,7 @@ fn main() -> Result<()> {
         "loop_stats": ls,
         "daemons_exit": cst,
         "leftover_shm_files": leftovers,
+        "recording": recorded,
         "request": result,
     });
     std::fs::write(
@@ -192,6 +198,7 @@ fn main() -> Result<()> {
     if f("failure_reason") != Value::Null {
         println!("  failure            {}", f("failure_reason"));
     }
+    recording::say(&recorded);
     println!("demo: wrote {}", out.join("summary.json").display());
     if f("success") != json!(true) {
         std::process::exit(1);
@@ -214,4 +221,129 @@ fn controller_stop(planner: &mut Daemon, controller: &mut Daemon) -> Result<(Str
         ),
         (),
     ))
+}
+
+/// The recording of the handoff: `sim-bridge record` in its own process while the request
+/// runs, then `sim-bridge plot` of the file.
+mod recording {
+    use std::path::Path;
+    use std::process::{Child, Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    use anyhow::{Context, Result, bail};
+    use serde_json::{Value, json};
+    use shm_types::Instance;
+    use tests::stack::{bin, bin_dir};
+
+    /// Builds `sim-bridge` (under `cargo run`), starts the recorder and waits until it
+    /// listens (it creates the file once its subscribers exist).
+    pub fn start(instance: &Instance, out: &Path) -> Result<Child> {
+        if let Ok(cargo) = std::env::var("CARGO") {
+            let mut cmd = Command::new(cargo);
+            cmd.args([
+                "build",
+                "-p",
+                "sim-bridge",
+                "--bin",
+                "sim-bridge",
+                "--quiet",
+            ]);
+            if bin_dir()?.ends_with("release") {
+                cmd.arg("--release");
+            }
+            if !cmd.status().context("building sim-bridge")?.success() {
+                bail!("building sim-bridge failed");
+            }
+        }
+        let file = out.join("handoff.mcap");
+        let _ = std::fs::remove_file(&file);
+        let child = Command::new(bin("sim-bridge")?)
+            .args(["record", "--json", "--instance", instance.as_str()])
+            .arg("--out")
+            .arg(&file)
+            .args([
+                "--meta",
+                "source=demo",
+                "--meta",
+                "noise_seed=1",
+                "--meta",
+                "plan_seed=1",
+                "--meta",
+                "plant_noise=0",
+            ])
+            .stdout(Stdio::piped())
+            .spawn()
+            .context("spawning sim-bridge record")?;
+        let t0 = Instant::now();
+        while !file.exists() {
+            if t0.elapsed() > Duration::from_secs(10) {
+                bail!("sim-bridge record did not start");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Ok(child)
+    }
+
+    /// SIGTERM to the recorder (it finalizes the file), then the plots.
+    pub fn finish(child: Child, out: &Path) -> Result<Value> {
+        // SAFETY: kill with the pid of a child we spawned and a valid signal number.
+        unsafe {
+            libc::kill(child.id() as i32, libc::SIGTERM);
+        }
+        let o = child
+            .wait_with_output()
+            .context("waiting for sim-bridge record")?;
+        if !o.status.success() {
+            bail!("sim-bridge record exited with {}", o.status);
+        }
+        let rec: Value = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .last()
+            .and_then(|l| serde_json::from_str(l).ok())
+            .unwrap_or(Value::Null);
+        let file = out.join("handoff.mcap");
+        let plots = out.join("plots");
+        let p = Command::new(bin("sim-bridge")?)
+            .args(["plot", "--json"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&plots)
+            .output()
+            .context("running sim-bridge plot")?;
+        let plot: Value = String::from_utf8_lossy(&p.stdout)
+            .lines()
+            .last()
+            .and_then(|l| serde_json::from_str(l).ok())
+            .unwrap_or(Value::Null);
+        if !p.status.success() {
+            bail!(
+                "sim-bridge plot failed: {}",
+                String::from_utf8_lossy(&p.stderr)
+            );
+        }
+        Ok(json!({
+            "file": file.display().to_string(),
+            "messages": rec["messages"],
+            "lost": rec["lost"],
+            "plots": plot["files"],
+            "handoff_s": plot["handoff_s"],
+        }))
+    }
+
+    /// The lines of the summary that say where the recording and the plots are.
+    pub fn say(r: &Value) {
+        println!(
+            "  recording          {} ({} states, {} events, {} paths; lost {})",
+            r["file"].as_str().unwrap_or("-"),
+            r["messages"]["arm_state"],
+            r["messages"]["event"],
+            r["messages"]["path"],
+            r["lost"]
+        );
+        if let Some(files) = r["plots"].as_array() {
+            for f in files {
+                println!("  plot               {}", f.as_str().unwrap_or("-"));
+            }
+        }
+    }
 }
