@@ -37,6 +37,8 @@ pub mod fault_code {
     pub const GENERATOR: u32 = 303;
     /// The plant reported a fault.
     pub const PLANT: u32 = 304;
+    /// The receiver's jaw closed but the handoff check failed: the holder keeps the needle.
+    pub const HANDOFF: u32 = 305;
 }
 
 /// One event as the core emits it; the daemon stamps and publishes it.
@@ -186,6 +188,8 @@ pub struct ControllerCore {
     active: (u64, u64),
     /// A grasp to judge when its step ends: (receiver, step).
     grasp_check: Option<(ArmId, usize)>,
+    /// The reason code of the last fault entered.
+    last_fault: u32,
 }
 
 impl ControllerCore {
@@ -220,6 +224,7 @@ impl ControllerCore {
             },
             active: (0, 0),
             grasp_check: None,
+            last_fault: 0,
         }
     }
 
@@ -452,9 +457,17 @@ impl ControllerCore {
         self.fault_with(e);
     }
 
+    /// The reason code of the fault in force, if the arms are in `Fault`.
+    pub fn fault_reason(&self) -> Option<u32> {
+        (self.machine.mode() == OperatingState::Fault).then_some(self.last_fault)
+    }
+
     /// Faults with a prepared event (reported once, on the transition into `Fault`).
     fn fault_with(&mut self, e: CoreEvent) {
         let before = self.machine.mode();
+        if before != OperatingState::Fault && before != OperatingState::EStopped {
+            self.last_fault = e.reason;
+        }
         let action = self.machine.fault();
         if action == Action::BrakeFault {
             let _ = self.exec.brake();
@@ -632,6 +645,13 @@ impl ControllerCore {
             if check.success { "success" } else { "failed" }
         );
         self.emit(e);
+        if !check.success {
+            // Interlock: never go on to the release with a needle the receiver does not hold.
+            self.fault(
+                fault_code::HANDOFF,
+                "handoff check failed: the holder keeps the needle",
+            );
+        }
     }
 
     fn check_limits(&mut self) {

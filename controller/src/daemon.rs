@@ -68,6 +68,8 @@ pub struct DaemonConfig {
 pub struct ExitReport {
     /// The operating state at exit.
     pub final_mode: shm_types::OperatingState,
+    /// The fault in force at exit (`core::fault_code`), if the arms were in `Fault`.
+    pub final_fault: Option<u32>,
     /// Watchdog trips during the run.
     pub watchdog_trips: u64,
     /// What `--rt` got.
@@ -326,6 +328,7 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
 
     // Shutdown: flush statistics, stop the threads, release shared memory.
     let final_mode = core.mode();
+    let final_fault = core.fault_reason();
     let events_dropped = core.events().dropped;
     recorder.flush();
     drop(recorder);
@@ -344,6 +347,7 @@ pub fn run(cfg: DaemonConfig) -> Result<ExitReport> {
         .map_err(|_| ControllerError::Thread("preparer"))??;
     Ok(ExitReport {
         final_mode,
+        final_fault,
         watchdog_trips: heart.trips() + stalls,
         rt,
         totals: Some(totals),

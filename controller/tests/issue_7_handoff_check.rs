@@ -68,4 +68,15 @@ fn a_needle_shifted_5mm_after_planning_fails_the_check_and_says_so() {
         Holder::Arm(ArmId::Gripper),
         "the gripper did not get the needle"
     );
+    // The interlock: the failed check faults before the release, so the needle is not dropped.
+    let fault = events
+        .iter()
+        .find(|e| e.kind == EventKind::Fault)
+        .expect("a fault");
+    assert_eq!(fault.reason, controller::core::fault_code::HANDOFF);
+    assert_eq!(
+        holder,
+        Holder::Arm(ArmId::Needle),
+        "the holder keeps the needle"
+    );
 }

@@ -30,7 +30,7 @@ use shm_types::msg::path::{CONTACT_HOLDER_JAW_NEEDLE, CONTACT_RECEIVER_JAW_NEEDL
 use sim_bridge::ArmId;
 use sim_bridge::collision::{AllowedContacts, HandoffStep, World};
 use sim_bridge::description::JointLimits;
-use sim_bridge::handoff::{down_direction, handoff_goals};
+use sim_bridge::handoff::{check_success, down_direction, handoff_goals};
 use sim_bridge::needle::NeedlePlacement;
 use sim_bridge::plant::Joints2;
 
@@ -269,6 +269,26 @@ pub fn plan_at(
             )));
         }
     };
+
+    // The grasp must pass the success check as planned, or the holder would let go of a
+    // needle nobody holds.
+    let planned = check_success(
+        robot,
+        &world.needle,
+        &ctx.placement,
+        holder_pose,
+        &goals.grasp,
+    );
+    if !planned.success {
+        return Ok(Err(fail(
+            FailReason::GoalUnreachable,
+            format!(
+                "no grasp within tolerance from this handoff pose: position {:.2} mm, axis {:.1} deg, tangent {:.1} deg",
+                planned.position_error_mm, planned.axis_error_deg, planned.tangent_error_deg
+            ),
+            legs,
+        )));
+    }
 
     // 1. transit: receiver to the pre-grasp (jaw opening), the holder to its pose if needed.
     let holder_moves = ctx.start[h]

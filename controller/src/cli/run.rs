@@ -22,7 +22,7 @@ pub const EXIT_TRANSPORT: i32 = 3;
 pub const EXIT_FAULT: i32 = 4;
 /// Exit code: the arms were e-stopped at exit.
 pub const EXIT_ESTOP: i32 = 5;
-/// Exit code: the watchdog tripped during the run.
+/// Exit code: the arms were in `fault` at exit because the watchdog tripped.
 pub const EXIT_WATCHDOG: i32 = 6;
 
 /// Options of `controller run`. Each flag overrides the `--config` file, which overrides the
@@ -125,14 +125,13 @@ fn config(a: &Args) -> anyhow::Result<DaemonConfig> {
 }
 
 fn exit_code(r: &ExitReport) -> i32 {
-    if r.watchdog_trips > 0 {
-        EXIT_WATCHDOG
-    } else {
-        match r.final_mode {
-            OperatingState::Fault => EXIT_FAULT,
-            OperatingState::EStopped => EXIT_ESTOP,
-            _ => EXIT_OK,
-        }
+    // The state at exit decides: a fault that was cleared and recovered from is in the run's
+    // report (`watchdog_trips`), not in the exit code.
+    match (r.final_mode, r.final_fault) {
+        (OperatingState::Fault, Some(controller::core::fault_code::WATCHDOG)) => EXIT_WATCHDOG,
+        (OperatingState::Fault, _) => EXIT_FAULT,
+        (OperatingState::EStopped, _) => EXIT_ESTOP,
+        _ => EXIT_OK,
     }
 }
 
