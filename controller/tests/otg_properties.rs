@@ -133,7 +133,7 @@ fn single_joint_remaining_time_is_monotonic() {
         }
     }
     println!("non-monotonic re-plans: {bad} of {total}");
-    assert!(bad <= KNOWN_NON_MONOTONIC, "{bad} of {total}");
+    assert_eq!(bad, KNOWN_NON_MONOTONIC, "{bad} of {total}");
 }
 
 #[test]
