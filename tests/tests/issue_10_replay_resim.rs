@@ -86,9 +86,9 @@ fn run_recorded(tag: &str, dir: &FsPath, noise_seed: &str) -> PathBuf {
             "--arm",
             "gripper_arm",
         ])
+        // `=`: the goal starts with a minus sign.
+        .arg(format!("--joints={GOAL}"))
         .args([
-            "--joints",
-            GOAL,
             "--seed",
             PLAN_SEED,
             "--json",
