@@ -88,13 +88,7 @@ fn run_recorded(tag: &str, dir: &FsPath, noise_seed: &str) -> PathBuf {
         ])
         // `=`: the goal starts with a minus sign.
         .arg(format!("--joints={GOAL}"))
-        .args([
-            "--seed",
-            PLAN_SEED,
-            "--json",
-            "--timeout",
-            "30",
-        ])
+        .args(["--seed", PLAN_SEED, "--json", "--timeout", "30"])
         .args(["--instance", instance.as_str()])
         .output()
         .unwrap();
