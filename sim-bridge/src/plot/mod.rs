@@ -35,6 +35,9 @@ use crate::scene::Scenario;
 use svg::{HANDOFF, LIMIT, PALETTE, Panel, Svg, decimate, range_of};
 
 const BUCKETS: usize = 1500;
+
+/// One column of the joint plots: its quantity, its series and its limit lines.
+type Column<'a> = (&'static str, Vec<&'a [(f64, f64)]>, Vec<f64>);
 const JOINT_NAMES: [&str; 4] = ["t1 (rad)", "t2 (rad)", "t3 (rad)", "d (m)"];
 
 /// The world a recording was made in, as far as the plots need it.
@@ -218,7 +221,7 @@ fn joints_svg(s: &Series, world: &PlotWorld, arm: ArmId, handoff: Option<f64>) -
             .filter(|w| w[1].0 > w[0].0)
             .map(|w| (w[1].0, (w[1].1 - w[0].1) / (w[1].0 - w[0].0)))
             .collect();
-        let columns: [(&str, Vec<&[(f64, f64)]>, Vec<f64>); 4] = [
+        let columns: [Column; 4] = [
             ("position", vec![&p, &pm], vec![lim.min[j], lim.max[j]]),
             ("velocity", vec![&v], vec![-lim.vmax[j], lim.vmax[j]]),
             ("acceleration", vec![&acc], vec![-lim.amax[j], lim.amax[j]]),

@@ -112,6 +112,9 @@ impl Channel {
 }
 
 /// One recorded message, decoded.
+// `ArmState` (656 B) is nearly every message of a recording: kept inline rather than boxed,
+// so the 1 kHz stream costs no allocation per message; only the rare 21 kB `Path` is boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Recorded {
     /// A controller state.
