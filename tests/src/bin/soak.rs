@@ -234,10 +234,8 @@ fn state_thread(
             r.runs.push(s.header.run_id);
         }
         r.limits.observe(&s);
-        if !injected
-            && shared.self_test.load(Ordering::Relaxed)
-            && shared.warm.load(Ordering::Relaxed)
-        {
+        // Injected at once: a short self-test run may never leave its warm-up.
+        if !injected && shared.self_test.load(Ordering::Relaxed) {
             // Self-test: a copy of a real state with the gripper's first joint past its limit.
             injected = true;
             let mut bad = s;
@@ -401,10 +399,8 @@ fn monitor_thread(
             let _ = results.send((m, monotonic_ns()));
         }
         while let Some(e) = s_event.receive_copy()? {
-            if !lost_one
-                && shared.self_test.load(Ordering::Relaxed)
-                && shared.warm.load(Ordering::Relaxed)
-            {
+            // After the first event, so that the next one shows the gap.
+            if !lost_one && shared.self_test.load(Ordering::Relaxed) && r.event.received > 0 {
                 // Self-test: this event is "lost" to the order check (the driver still sees
                 // it, so the run itself is unchanged).
                 lost_one = true;
