@@ -44,7 +44,11 @@ fn replan_loop_single_joint() {
         "single-joint re-plan: {run} run, {arrived} arrived, {consistent} with max_jump <= 1e-6"
     );
     assert!(run >= 100);
-    assert_eq!(run - arrived, KNOWN_NOT_ARRIVED, "{arrived} of {run} arrived");
+    assert_eq!(
+        run - arrived,
+        KNOWN_NOT_ARRIVED,
+        "{arrived} of {run} arrived"
+    );
     // Every case that arrives reproduced its own trajectory: remaining time shrinks by
     // exactly one cycle (within 1e-6 s).
     assert_eq!(consistent, arrived);
