@@ -137,32 +137,8 @@ impl<'w> MotionChecker<'w> {
             },
             0.0,
         );
-        let holder = self.plant.holder();
-        let needle = match holder {
-            Holder::Free => None,
-            _ => Some(*self.plant.placement()),
-        };
-        let req = CheckRequest {
-            needle,
-            allowed: rule.allowed(holder),
-            inflate,
-        };
-        let index = self.checked;
+        let hit = self.peek(q, rule, inflate);
         self.checked += 1;
-        if self.world.is_valid(q, &req) {
-            return None;
-        }
-        let report = self.world.check(q, &req);
-        let description = report
-            .first_collision
-            .as_ref()
-            .map(|c| self.world.describe(c))
-            .unwrap_or_else(|| "collision".into());
-        Some(MotionCollision {
-            index,
-            q: *q,
-            report,
-            description,
-        })
+        hit
     }
 }
