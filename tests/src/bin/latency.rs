@@ -253,8 +253,8 @@ fn main() -> Result<()> {
     let mut toggle = false;
     let t0 = Instant::now();
     let mut last_progress = Instant::now();
-    // The ArmState subscriber is polled every iteration; the rest every 64th, so that the
-    // receiving side adds as little as possible to the delivery it measures.
+    // The ArmState and Path subscribers are polled every iteration; the rest every 64th, so
+    // that the receiving side adds as little as possible to the deliveries it measures.
     let mut iteration = 0u64;
     while t0.elapsed().as_secs_f64() < a.duration {
         while let Some(sample) = states.receive()? {
@@ -281,11 +281,6 @@ fn main() -> Result<()> {
             }
             latest = Some(s);
         }
-        iteration += 1;
-        if !iteration.is_multiple_of(64) {
-            std::hint::spin_loop();
-            continue;
-        }
         while let Some(p) = path_sub.receive_copy()? {
             let now = monotonic_ns();
             if validate_path(&p, None).is_ok() && p.header.run_id != own_run_id {
@@ -301,6 +296,11 @@ fn main() -> Result<()> {
                         .saturating_record(p.header.stamp_ns.saturating_sub(sent).max(1));
                 }
             }
+        }
+        iteration += 1;
+        if !iteration.is_multiple_of(64) {
+            std::hint::spin_loop();
+            continue;
         }
         while let Some(e) = events.receive_copy()? {
             let Ok(v) = validate_event(&e) else { continue };
