@@ -68,6 +68,9 @@ struct Args {
     /// CPU of this harness's receiving thread (and of the ping side of the floor).
     #[arg(long, default_value_t = 0)]
     harness_cpu: usize,
+    /// Also measure the raw iceoryx2 floor for a payload of this many bytes.
+    #[arg(long)]
+    payload: Option<usize>,
     /// Round trips of each raw ping-pong floor.
     #[arg(long, default_value_t = 20_000)]
     samples: usize,
@@ -171,6 +174,14 @@ fn main() -> Result<()> {
         pair,
         a.rt,
     )?;
+    let raw_extra = match a.payload {
+        Some(n) if !(8..=16 << 20).contains(&n) => bail!("--payload {n} is outside 8..=16 MiB"),
+        Some(n) => Some((
+            n,
+            raw_pingpong(&floor_inst, n, a.samples.min(5000), pair, a.rt)?,
+        )),
+        None => None,
+    };
     let floor_ticks = (a.duration * a.rate) as u64;
     eprintln!("floor: bare absolute-deadline loop, {floor_ticks} ticks…");
     let bare = bare_loop(period, floor_ticks, a.rt.then_some(a.loop_cpu), a.rt)?;
@@ -460,7 +471,14 @@ fn main() -> Result<()> {
         name: "bare deadline loop lateness (floor)".into(),
         hist: bare,
     };
-    let ipc = [&s_state, &raw_state, &s_path, &raw_path, &s_accept];
+    let extra = raw_extra.map(|(n, h)| Series {
+        name: format!("raw iceoryx2 one-way, {n} B (floor)"),
+        hist: h,
+    });
+    let mut ipc = vec![&s_state, &raw_state, &s_path, &raw_path, &s_accept];
+    if let Some(x) = &extra {
+        ipc.push(x);
+    }
     let lp = [&ours_late, &bare, &ours_period, &ours_compute];
     let e2e = [&e2e_planned, &e2e_accept, &e2e_move, &e2e_done];
     println!("\n1. IPC (one way, CLOCK_MONOTONIC)\n{}", table(&ipc));
