@@ -292,11 +292,14 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         {
             return Some(TerminatedBy::Iterations);
         }
-        if self
-            .opts
-            .budget
-            .time_limit
-            .is_some_and(|t| self.t0.elapsed() >= t)
+        // A termination signal (SIGTERM to the daemon) cuts planning like the wall clock,
+        // so that the daemon exits promptly.
+        if shm_types::shutdown::requested()
+            || self
+                .opts
+                .budget
+                .time_limit
+                .is_some_and(|t| self.t0.elapsed() >= t)
         {
             return Some(TerminatedBy::Time);
         }
