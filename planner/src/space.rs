@@ -146,10 +146,11 @@ impl<'a, S: Space + ?Sized> Checker<'a, S> {
         }
     }
 
-    /// Whether the budget is spent.
+    /// Whether the budget is spent. A termination signal (SIGTERM to the daemon) counts as
+    /// spent too, so that every search and shortcut loop ends promptly.
     #[inline]
     pub fn exhausted(&self) -> bool {
-        self.budget.is_some_and(|b| self.checks >= b)
+        self.budget.is_some_and(|b| self.checks >= b) || shm_types::shutdown::requested()
     }
 
     /// One counted state check; `Err` when the budget is spent (the state is not checked).
