@@ -78,21 +78,13 @@ pub fn plan_leg(
         } else {
             &exact
         };
-        // Pass-through legs check ten times finer, so that the half-step inflation (a tenth
-        // of a millimetre) lets a pose that clears by less than the default one pass, as the
-        // controller's fine re-check does.
-        let resolution = if corridor && cfg.corridor {
-            spec.resolution
-        } else {
-            spec.resolution / 10.0
-        };
         let space = WorldSpace::new(
             world,
             &arms,
             spec.start,
             spec.needle,
             spec.allowed,
-            resolution,
+            spec.resolution,
             true,
         );
         let start = space.state_of(&spec.start);
