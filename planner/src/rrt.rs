@@ -31,7 +31,7 @@ use shm_types::TerminatedBy;
 use crate::error::PlannerError;
 use crate::options::{Algorithm, CostPoint, Failure, PlanOutcome, PlannerOptions, Stats};
 use crate::simplify::simplify;
-use crate::space::{Checker, Exhausted, Space, distance, edge_steps, interpolate};
+use crate::space::{Checker, Exhausted, Space, distance, interpolate, required_radius};
 use crate::tree::Tree;
 
 /// Tolerance on joint limits for start and goal (the schema's 1e-9).
@@ -390,8 +390,7 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             }
             Err(_) => return self.no_solution(None, TerminatedBy::Checks),
         }
-        let n = edge_steps(self.d(&start, &goal), self.res);
-        match self.chk.interior(&start, &goal, n) {
+        match self.chk.rest(&start, &goal) {
             Ok(true) => {
                 let c = self.d(&start, &goal);
                 self.record(c);
@@ -456,6 +455,9 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         target: &[f64],
         add_target: bool,
     ) -> Result<(u32, bool), Exhausted> {
+        if self.chk.space.certifies_edges() {
+            return self.walk_certified(tree, from, target, add_target);
+        }
         let a = tree.q(from).to_vec();
         let len = self.d(&a, target);
         let h = self.res * (1.0 - WALK_SHRINK);
@@ -500,6 +502,52 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             last = tree.add(target, last);
         }
         Ok((last, ok))
+    }
+
+    /// [`Self::walk`] in a certifying space: conservative advancement from node `from`
+    /// towards `target` (each state's free radius says how far the next may be), nodes
+    /// every `range` of certified length. On a failed state the walk keeps what is
+    /// certified, backing off a quarter of `range` from the failure as the sampled walk does.
+    fn walk_certified(
+        &mut self,
+        tree: &mut Tree,
+        from: u32,
+        target: &[f64],
+        add_target: bool,
+    ) -> Result<(u32, bool), Exhausted> {
+        let a = tree.q(from).to_vec();
+        let len = self.d(&a, target);
+        let mut p = vec![0.0; a.len()];
+        let mut last = from;
+        let mut last_s = 0.0;
+        // Covered (certified) arc length from `a`.
+        let mut s: f64 = 0.0;
+        loop {
+            // Nodes every `range` of what is certified (not at the target: it is added below).
+            while last_s + self.range < s.min(len) {
+                last_s += self.range;
+                interpolate(&a, target, last_s / len, &mut p);
+                last = tree.add(&p, last);
+            }
+            if s >= len {
+                break;
+            }
+            interpolate(&a, target, s / len, &mut p);
+            let r = self.chk.radius(&p, len - s)?;
+            if r <= 0.0 || r < required_radius(s.min(len - s), self.res) {
+                let back = s - 0.25 * self.range;
+                if back > last_s {
+                    interpolate(&a, target, back / len, &mut p);
+                    last = tree.add(&p, last);
+                }
+                return Ok((last, false));
+            }
+            s += r;
+        }
+        if add_target {
+            last = tree.add(target, last);
+        }
+        Ok((last, true))
     }
 
     /// RRT-Connect. On success, the merged tree rooted at the start and the goal's node id.
@@ -731,11 +779,10 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
                     Ok(false) | Err(_) => break,
                 }
                 let q_c = tree.q(c).to_vec();
-                let n = edge_steps(self.d(&q_c, &x_new), self.res);
-                // The edge: x_new (just checked), the candidate, then the interior.
+                // The edge: x_new (just checked), the candidate, then the rest.
                 match self.chk.state(&q_c).and_then(|ok| {
                     if ok {
-                        self.chk.interior(&q_c, &x_new, n)
+                        self.chk.rest(&q_c, &x_new)
                     } else {
                         Ok(false)
                     }

@@ -42,6 +42,22 @@ pub trait Space {
     }
     /// The one state-validity function (limits and collision). The planner counts its calls.
     fn is_valid(&self, q: &[f64]) -> bool;
+    /// Whether edges are certified continuously with [`Space::free_radius`] instead of being
+    /// sampled at [`Space::resolution`]. Default `false`.
+    fn certifies_edges(&self) -> bool {
+        false
+    }
+    /// A weighted radius `r` such that every state within `r` of `q` is free of collision
+    /// (the limits are a box, convex, so a segment between valid states stays within them);
+    /// `0` when `q` is invalid or too close to a contact to certify. A positive radius is at
+    /// least a fixed floor, so that a certificate ends. Only called when
+    /// [`Space::certifies_edges`]; it is then the counted validity function of edges (one
+    /// call, one check) and `free_radius(q, _) > 0` must imply `is_valid(q)`. A radius of
+    /// `cap` is enough for the caller: the result may stop there (at most `cap`, or 0).
+    fn free_radius(&self, q: &[f64], cap: f64) -> f64 {
+        let _ = (q, cap);
+        0.0
+    }
     /// A detailed check for failure reports (not counted). The default only says valid or
     /// not.
     fn report(&self, q: &[f64]) -> StateReport {
@@ -114,6 +130,23 @@ fn bisection_order(n: usize, out: &mut Vec<usize>) {
     }
 }
 
+/// How fast the least admissible free radius grows with the arc length from the nearer end of
+/// an edge (see [`required_radius`]).
+pub const NEAR_END_SLOPE: f64 = 0.05;
+
+/// The least free radius a state of a certified edge must have, at weighted arc length `e`
+/// from the nearer end of the edge: `min(NEAR_END_SLOPE · e, res / 2)`.
+///
+/// The interior of an edge must clear by the bound of half a resolution step, as a sampled
+/// check at `res` would require of every sample. Only near its ends, where a waypoint may be
+/// a deliberately tight pose (a grasp, paper_literal's goal), may it come closer. Without
+/// this floor an edge that slides along an obstacle at a tiny clearance would need steps of
+/// that tiny size all the way.
+#[inline]
+pub fn required_radius(e: f64, res: f64) -> f64 {
+    (NEAR_END_SLOPE * e).min(res)
+}
+
 /// Why a counted check could not complete.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Exhausted {
@@ -132,6 +165,7 @@ pub struct Checker<'a, S: Space + ?Sized> {
     pub budget: Option<u64>,
     buf: Vec<f64>,
     order: Vec<usize>,
+    gaps: Vec<(f64, f64)>,
 }
 
 impl<'a, S: Space + ?Sized> Checker<'a, S> {
@@ -143,6 +177,7 @@ impl<'a, S: Space + ?Sized> Checker<'a, S> {
             budget,
             buf: vec![0.0; space.dim()],
             order: Vec::new(),
+            gaps: Vec::new(),
         }
     }
 
@@ -163,20 +198,101 @@ impl<'a, S: Space + ?Sized> Checker<'a, S> {
         Ok(self.space.is_valid(q))
     }
 
-    /// Check the straight edge `a`–`b` at the space's resolution: `n = ceil(L/res)` equal
-    /// steps, all `n + 1` states including both endpoints, `b` first, then `a`, then the
-    /// interior in bisection order. Stops at the first invalid state.
+    /// One counted free-radius query (see [`Space::free_radius`]).
+    #[inline]
+    pub fn radius(&mut self, q: &[f64], cap: f64) -> Result<f64, Exhausted> {
+        if self.exhausted() {
+            return Err(Exhausted::Checks);
+        }
+        self.checks += 1;
+        Ok(self.space.free_radius(q, cap))
+    }
+
+    /// Check the straight edge `a`–`b`.
+    ///
+    /// - Sampled spaces: at the space's resolution, `n = ceil(L/res)` equal steps, all
+    ///   `n + 1` states including both endpoints, `b` first, then `a`, then the interior in
+    ///   bisection order. Stops at the first invalid state.
+    /// - Certifying spaces: [`Checker::certify`].
     ///
     /// # Returns
     /// `Ok(true)` if every state is valid, `Ok(false)` at the first invalid one, `Err` if the
     /// budget ran out first (treat as "unknown": do not use the edge).
     pub fn edge(&mut self, a: &[f64], b: &[f64]) -> Result<bool, Exhausted> {
+        if self.space.certifies_edges() {
+            return self.certify(a, b);
+        }
         let len = distance(self.space.weights(), a, b);
         let n = edge_steps(len, self.space.resolution());
         if !self.state(b)? || !self.state(a)? {
             return Ok(false);
         }
         self.interior(a, b, n)
+    }
+
+    /// The rest of an edge whose endpoints were checked as states: the interior at the
+    /// resolution (sampled spaces), or the whole certificate (certifying spaces).
+    pub fn rest(&mut self, a: &[f64], b: &[f64]) -> Result<bool, Exhausted> {
+        if self.space.certifies_edges() {
+            return self.certify(a, b);
+        }
+        let n = edge_steps(
+            distance(self.space.weights(), a, b),
+            self.space.resolution(),
+        );
+        self.interior(a, b, n)
+    }
+
+    /// Certify the edge `a`–`b` with free balls: a state at arc length `s` with free radius
+    /// `r` covers `[s - r, s + r]`. The ends first, then the middle of each stretch not yet
+    /// covered (breadth-first, so that a collision in the middle is found early), until
+    /// nothing is left. Every state of the segment, not only samples, is then valid. A
+    /// radius of 0 (a contact, or too close to one to certify) fails, and so does one below
+    /// [`required_radius`] unless it covers its stretch.
+    pub fn certify(&mut self, a: &[f64], b: &[f64]) -> Result<bool, Exhausted> {
+        let len = distance(self.space.weights(), a, b);
+        let res = self.space.resolution();
+        let rb = self.radius(b, len)?;
+        if rb <= 0.0 {
+            return Ok(false);
+        }
+        let ra = self.radius(a, len - rb)?;
+        if ra <= 0.0 {
+            return Ok(false);
+        }
+        let mut gaps = std::mem::take(&mut self.gaps);
+        let mut buf = std::mem::take(&mut self.buf);
+        gaps.clear();
+        if ra < len - rb {
+            gaps.push((ra, len - rb));
+        }
+        let mut result = Ok(true);
+        let mut next = 0;
+        while next < gaps.len() {
+            let (lo, hi) = gaps[next];
+            next += 1;
+            let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+            interpolate(a, b, mid / len, &mut buf);
+            match self.radius(&buf, half) {
+                Ok(r) if r >= half => {}
+                Ok(r) if r > 0.0 && r >= required_radius(mid.min(len - mid), res) => {
+                    gaps.push((lo, mid - r));
+                    gaps.push((mid + r, hi));
+                }
+                Ok(_) => {
+                    result = Ok(false);
+                    break;
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
+        gaps.clear();
+        self.gaps = gaps;
+        self.buf = buf;
+        result
     }
 
     /// The interior states of the edge `a`–`b` checked with `n` steps (indices `1..n`), in
@@ -207,9 +323,26 @@ impl<'a, S: Space + ?Sized> Checker<'a, S> {
 }
 
 /// An uncounted canonical edge check (for re-checks and reports): the same states as
-/// [`Checker::edge`], in index order.
+/// [`Checker::edge`], in index order (a sampled space), or a certificate walked forwards
+/// (a certifying space). The certificate here shows that every state is free; it does not
+/// apply the search's [`required_radius`] policy, so sub-segments of certified edges pass.
 pub fn edge_valid<S: Space + ?Sized>(space: &S, a: &[f64], b: &[f64]) -> bool {
     let len = distance(space.weights(), a, b);
+    if space.certifies_edges() {
+        let mut buf = a.to_vec();
+        let mut s: f64 = 0.0;
+        loop {
+            let r = space.free_radius(&buf, (len - s).max(0.0));
+            if r <= 0.0 {
+                return false;
+            }
+            if s >= len {
+                return true;
+            }
+            s = (s + r).min(len);
+            interpolate(a, b, s / len, &mut buf);
+        }
+    }
     let n = edge_steps(len, space.resolution());
     let mut buf = vec![0.0; a.len()];
     (0..=n).all(|i| {

@@ -6,12 +6,25 @@
 //! move together are checked together (one call checks both). The metric is the setup's
 //! weighted joint metric ([`sim_bridge::metric`]).
 //!
-//! # The corridor (DESIGN.md §4)
-//! Edges are checked at `resolution` (weighted). Each moving arm's capsules (and the needle
-//! it carries) are inflated by `cartesian_bound(delta + resolution / 2)`: every configuration
-//! within weighted `delta` of the polyline, and every state between two checked samples, is
-//! then covered. Static arms are not inflated (they do not move). The sampling box is the
-//! limits shrunk by `delta` per joint (weighted), so the corridor stays within the limits.
+//! # The corridor (DESIGN.md §4) and certified edges
+//! Each moving arm's capsules (and the needle it carries) are inflated by
+//! `cartesian_bound(delta + CERTIFY_MARGIN)`: every configuration within weighted `delta` of
+//! a checked one is then covered, with a small margin to spare. Static arms are not inflated
+//! (they do not move). The sampling box is the limits shrunk by `delta` per joint (weighted),
+//! so the corridor stays within the limits.
+//!
+//! Edges are not sampled at a fixed step: they are certified continuously
+//! ([`crate::space::Checker::certify`]). A state's free radius is the least, over all
+//! pairs, of the pair's clearance over the rate at which it can close
+//! ([`World::free_radius_geometry`], rates from [`MotionRates`]: per link, and relative
+//! within an arm, so a carried needle never approaches its holder's shaft), so
+//! every state of the segment is shown free, not only samples. In open space one check
+//! covers centimetres of joint motion; near an obstacle the steps shrink with the clearance,
+//! down to `MIN_RADIUS_FRACTION × resolution`, below which a state counts as a contact. A
+//! tight pose (paper_literal's goal clears the needle arm's shaft by 0.93 mm) is thus planned
+//! without a fine fixed step everywhere. `CERTIFY_MARGIN` keeps every certified state clear
+//! of the controller's acceptance check, which samples at 0.001 and re-checks contacts of its
+//! half-step inflation ten times finer (inflation of 0.00005 weighted).
 //!
 //! # Goals
 //! Joint vectors, tool-tip positions (tool-down closed-form IK by default, choosing among
@@ -22,7 +35,7 @@ use nalgebra::Vector3;
 use sim_bridge::collision::{AllowedContacts, CheckRequest, HandoffStep, World};
 use sim_bridge::fk::ArmGeometry;
 use sim_bridge::ik::NumericIkOptions;
-use sim_bridge::metric::cartesian_bound;
+use sim_bridge::metric::{MotionRates, cartesian_bound};
 use sim_bridge::needle::NeedlePlacement;
 use sim_bridge::scene::{Scenario, ScenarioGoal};
 use sim_bridge::{ArmId, SceneFile};
@@ -31,10 +44,19 @@ use crate::error::PlannerError;
 use crate::options::{Failure, PlanOutcome, PlannerOptions};
 use crate::space::{Space, StateReport};
 
+/// Weighted margin added to the corridor inflation: twice the controller's finest
+/// acceptance inflation (0.001 / 20), so a certified path is always accepted.
+pub const CERTIFY_MARGIN: f64 = 1e-4;
+
+/// A state whose free radius is below this fraction of the resolution counts as a contact
+/// (it bounds the number of steps of a certificate near a touching pose).
+pub const MIN_RADIUS_FRACTION: f64 = 0.05;
+
 /// Edge resolution and corridor settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldConfig {
-    /// Weighted joint-space step between checked states.
+    /// Weighted resolution of a leg: its certificate refines down to
+    /// `MIN_RADIUS_FRACTION` of it.
     pub resolution: f64,
     /// Resolution of the final approach (pre-grasp to grasp), where clearances are mm.
     pub final_approach_resolution: f64,
@@ -44,10 +66,8 @@ pub struct WorldConfig {
 
 impl Default for WorldConfig {
     fn default() -> Self {
-        // 0.001 weighted ≈ 2 mm of capsule motion on the shipped arms: with δ = 0.002 the
-        // inflation is ≈ 4.9 mm. Coarser steps inflate the receiver's jaw into the needle at
-        // the pre-grasp (10 mm above the wire), so this is the coarsest that keeps the
-        // handoff feasible.
+        // 0.001 weighted ≈ 2 mm of capsule motion on the shipped arms, so contacts are
+        // resolved to ≈ 0.1 mm (the final approach, where clearances are mm, to 0.02 mm).
         WorldConfig {
             resolution: 0.001,
             final_approach_resolution: 0.0002,
@@ -70,6 +90,9 @@ pub struct WorldSpace<'w> {
     w: Vec<f64>,
     res: f64,
     margin: f64,
+    /// How fast the bodies move (0 for the static arm).
+    rates: MotionRates,
+    min_radius: f64,
 }
 
 impl<'w> WorldSpace<'w> {
@@ -92,11 +115,11 @@ impl<'w> WorldSpace<'w> {
         let setup = &world.robot.setup;
         let delta = if corridor { setup.corridor.delta } else { 0.0 };
         let mut inflate = [0.0; 2];
+        let mut moves = [false; 2];
         let (mut lo, mut hi, mut w) = (Vec::new(), Vec::new(), Vec::new());
         for &a in &mv {
-            if corridor {
-                inflate[a.index()] = cartesian_bound(setup, a, delta + 0.5 * resolution);
-            }
+            inflate[a.index()] = cartesian_bound(setup, a, delta + CERTIFY_MARGIN);
+            moves[a.index()] = true;
             let l = setup.arm(a).limits;
             lo.extend_from_slice(&l.min);
             hi.extend_from_slice(&l.max);
@@ -127,6 +150,21 @@ impl<'w> WorldSpace<'w> {
             w,
             res: resolution,
             margin: delta,
+            rates: MotionRates::new(setup, moves),
+            min_radius: MIN_RADIUS_FRACTION * resolution,
+        }
+    }
+
+    /// The geometry of both arms at `q` (the static one cached), inflated.
+    fn geometry(&self, q: &[f64]) -> [ArmGeometry; 2] {
+        let j = self.joints(q);
+        match &self.static_geo {
+            Some((s, g)) => {
+                let m = 1 - s;
+                let gm = self.world.robot.arms[m].geometry(&j[m], self.req.inflate[m]);
+                if *s == 0 { [*g, gm] } else { [gm, *g] }
+            }
+            None => self.world.geometry(&j, &self.req),
         }
     }
 
@@ -182,19 +220,21 @@ impl Space for WorldSpace<'_> {
         self.margin
     }
     fn is_valid(&self, q: &[f64]) -> bool {
+        self.within_limits(q).is_none()
+            && self.world.is_valid_geometry(&self.geometry(q), &self.req)
+    }
+    fn certifies_edges(&self) -> bool {
+        true
+    }
+    fn free_radius(&self, q: &[f64], cap: f64) -> f64 {
+        // The box of limits is convex: a segment between states within it stays within it.
         if self.within_limits(q).is_some() {
-            return false;
+            return 0.0;
         }
-        let j = self.joints(q);
-        match &self.static_geo {
-            Some((s, g)) => {
-                let m = 1 - s;
-                let gm = self.world.robot.arms[m].geometry(&j[m], self.req.inflate[m]);
-                let geo = if *s == 0 { [*g, gm] } else { [gm, *g] };
-                self.world.is_valid_geometry(&geo, &self.req)
-            }
-            None => self.world.is_valid(&j, &self.req),
-        }
+        let r = self
+            .world
+            .free_radius_geometry(&self.geometry(q), &self.req, &self.rates, cap);
+        if r >= self.min_radius { r } else { 0.0 }
     }
     fn report(&self, q: &[f64]) -> StateReport {
         if let Some(i) = self.within_limits(q) {

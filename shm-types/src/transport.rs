@@ -27,10 +27,11 @@ use crate::msg::Message;
 
 /// Where iceoryx2 keeps its shared memory.
 pub const SHM_PATH: &str = "/dev/shm";
-/// Attempts at `open_or_create` before giving up.
-pub const OPEN_ATTEMPTS: u32 = 3;
+/// Attempts at `open_or_create` before giving up (with [`OPEN_BACKOFF`]: about 1 s, long
+/// enough for a peer that is cleaning a crashed node's ports right now to finish).
+pub const OPEN_ATTEMPTS: u32 = 40;
 /// Back-off between attempts.
-pub const OPEN_BACKOFF: Duration = Duration::from_millis(10);
+pub const OPEN_BACKOFF: Duration = Duration::from_millis(25);
 /// Loans a publisher holds at most: one sample is filled in place at a time.
 const PUBLISHER_LOANS: usize = 1;
 
@@ -68,6 +69,14 @@ impl Transport {
             name: node_name.to_owned(),
             reason: format!("not a valid node name: {e:?}"),
         })?;
+        // iceoryx2 would also clean dead nodes inside node creation and every service open,
+        // *blocking* up to its creation timeout (1 s) per dead node and service while another
+        // process cleans the same node: after a kill -9 that added up to a minute-long
+        // start-up (soak, 10-minute run). The cleanup here and between open attempts is
+        // non-blocking, so those hidden ones are switched off.
+        config.global.service.cleanup_dead_nodes_on_open = false;
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
         remove_dead_nodes(&config);
         let mode = if opts.iceoryx_signal_handling {
             SignalHandlingMode::HandleTerminationRequests

@@ -29,6 +29,7 @@ use crate::description::{MAX_NEEDLE_SPHERES, Setup};
 use crate::fk::{ArmGeometry, Capsule};
 use crate::geometry::{point_segment_dist2, segment_segment_dist2};
 use crate::ids::{ArmId, Link, NUM_LINKS};
+use crate::metric::{MotionRates, NEEDLE_DEPTH, link_depth};
 use crate::needle::{NeedleModel, NeedlePlacement};
 use crate::robot::Robot;
 use crate::scene::Obstacles;
@@ -163,6 +164,22 @@ pub struct World {
 trait Sink {
     /// Only pairs whose clearance may be below this matter.
     fn threshold(&self) -> f64;
+    /// Whether arm `arm` (index) moves; pairs of bodies that all stay put only matter when
+    /// they overlap. Default: every arm moves.
+    #[inline(always)]
+    fn moves(&self, arm: usize) -> bool {
+        let _ = arm;
+        true
+    }
+    /// The threshold for a pair with (`moving`) or without a moving body.
+    #[inline(always)]
+    fn threshold_for(&self, moving: bool) -> f64 {
+        if moving {
+            self.threshold()
+        } else {
+            self.threshold().min(0.0)
+        }
+    }
     /// A pair with squared core distance `d2` and radius sum `rsum`; `true` stops the check.
     fn pair(&mut self, a: Body, b: Body, d2: f64, rsum: f64) -> bool;
     /// A floor pair with its signed clearance.
@@ -238,6 +255,69 @@ impl Sink for Report {
             clearance,
         });
         false
+    }
+}
+
+/// Free radius: how far (in weighted joint units) the configuration can move before any
+/// pair may touch, from each pair's clearance over the rate at which it can close.
+struct Reach<'r> {
+    rates: &'r MotionRates,
+    /// The needle's holder (the needle moves with it).
+    holder: usize,
+    /// Largest rate of a pair (the pruning threshold's factor).
+    rate_max: f64,
+    /// The least radius so far (0: a pair overlaps).
+    best: f64,
+}
+
+impl Reach<'_> {
+    /// The arm and depth of a moving body; `None` for the floor and the spheres.
+    fn place(&self, b: Body) -> Option<(usize, usize)> {
+        match b {
+            Body::Arm(arm, link) => Some((arm.index(), link_depth(link))),
+            Body::Needle(_) => Some((self.holder, NEEDLE_DEPTH)),
+            Body::Sphere(_) | Body::Floor => None,
+        }
+    }
+
+    fn record(&mut self, a: Body, b: Body, clearance: f64) -> bool {
+        if clearance < 0.0 {
+            self.best = 0.0;
+            return true;
+        }
+        let rate = match (self.place(a), self.place(b)) {
+            (Some(x), Some(y)) => self.rates.pair(x, y),
+            (Some((arm, k)), None) | (None, Some((arm, k))) => self.rates.single(arm, k),
+            (None, None) => 0.0,
+        };
+        if rate > 0.0 {
+            self.best = self.best.min(clearance / rate);
+        }
+        false
+    }
+}
+
+impl Sink for Reach<'_> {
+    #[inline(always)]
+    fn moves(&self, arm: usize) -> bool {
+        self.rates.moves(arm)
+    }
+    #[inline(always)]
+    fn threshold(&self) -> f64 {
+        // A pair of clearance c and rate k lowers the radius only if c < best·k ≤ best·k_max.
+        if self.rate_max > 0.0 {
+            self.best * self.rate_max
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn pair(&mut self, a: Body, b: Body, d2: f64, rsum: f64) -> bool {
+        self.record(a, b, d2.sqrt() - rsum)
+    }
+    #[inline(always)]
+    fn floor(&mut self, a: Body, clearance: f64) -> bool {
+        self.record(a, Body::Floor, clearance)
     }
 }
 
@@ -360,6 +440,37 @@ impl World {
         }
     }
 
+    /// The free radius of a configuration: every configuration within weighted joint
+    /// distance `r` of the one of `g` is free (with the request's inflation), where `r` is
+    /// the returned value.
+    ///
+    /// # Behavior
+    /// `rates` bound how fast each pair's distance can change per weighted joint unit
+    /// ([`MotionRates`]: 0 for bodies that stay put). A pair of clearance `c` and rate `k`
+    /// cannot close before the configuration has moved `c / k`; the radius is the least of
+    /// these over all pairs (at most `cap`). 0 when a pair already overlaps: then the
+    /// configuration itself is invalid, exactly as [`World::is_valid_geometry`] says.
+    ///
+    /// # Performance
+    /// Pairs farther than `cap` allows are pruned by their bounding volumes: pass the radius
+    /// that would be enough (the rest of an edge); the result is then at most `cap`.
+    pub fn free_radius_geometry(
+        &self,
+        g: &[ArmGeometry; 2],
+        req: &CheckRequest,
+        rates: &MotionRates,
+        cap: f64,
+    ) -> f64 {
+        let mut reach = Reach {
+            rates,
+            holder: req.needle.map_or(0, |n| n.holder.index()),
+            rate_max: rates.max_pair(),
+            best: cap,
+        };
+        self.visit(g, req, &mut reach);
+        reach.best
+    }
+
     /// Human-readable name of a body: `gripper_arm.shaft`, `sphere s1`, `floor`, `needle`.
     pub fn body_name(&self, b: &Body) -> String {
         match b {
@@ -392,26 +503,28 @@ impl World {
         // 1. Each arm against the floor, the spheres and itself.
         for (ai, arm) in ArmId::ALL.iter().enumerate() {
             let geo = &g[ai];
-            if geo.aabb.min.z - floor_z < sink.threshold() {
+            let mv = sink.moves(ai);
+            if geo.aabb.min.z - floor_z < sink.threshold_for(mv) {
                 for (k, c) in geo.capsules.iter().enumerate() {
                     let clear = c.a.z.min(c.b.z) - c.r - floor_z;
-                    if clear < sink.threshold() && sink.floor(Body::Arm(*arm, Link::ALL[k]), clear)
+                    if clear < sink.threshold_for(mv)
+                        && sink.floor(Body::Arm(*arm, Link::ALL[k]), clear)
                     {
                         return;
                     }
                 }
             }
             for (si, (sc, sr)) in self.spheres.iter().enumerate() {
-                if !boxes_may(geo.aabb.dist2_point(sc), sink.threshold() + sr) {
+                if !boxes_may(geo.aabb.dist2_point(sc), sink.threshold_for(mv) + sr) {
                     continue;
                 }
                 for (k, c) in geo.capsules.iter().enumerate() {
                     let (bc, br) = bl[ai][k];
-                    if !may_be_below((bc - sc).norm_squared(), br + sr, sink.threshold()) {
+                    if !may_be_below((bc - sc).norm_squared(), br + sr, sink.threshold_for(mv)) {
                         continue;
                     }
                     let d2 = point_segment_dist2(sc, &c.a, &c.b);
-                    if may_be_below(d2, c.r + sr, sink.threshold())
+                    if may_be_below(d2, c.r + sr, sink.threshold_for(mv))
                         && sink.pair(
                             Body::Arm(*arm, Link::ALL[k]),
                             Body::Sphere(si),
@@ -425,23 +538,25 @@ impl World {
             }
             for &(i, j) in &self.self_pairs {
                 let (ci, cj) = (&geo.capsules[i], &geo.capsules[j]);
-                if self.capsule_pair(sink, (*arm, i, ci, bl[ai][i]), (*arm, j, cj, bl[ai][j])) {
+                if self.capsule_pair(sink, mv, (*arm, i, ci, bl[ai][i]), (*arm, j, cj, bl[ai][j])) {
                     return;
                 }
             }
         }
         // 2. Arm against arm.
-        if boxes_may(g[0].aabb.dist2(&g[1].aabb), sink.threshold()) {
+        let mv2 = sink.moves(0) || sink.moves(1);
+        if boxes_may(g[0].aabb.dist2(&g[1].aabb), sink.threshold_for(mv2)) {
             for i in 0..NUM_LINKS {
                 let ci = &g[0].capsules[i];
                 let (bc, br) = bl[0][i];
-                if !boxes_may(g[1].aabb.dist2_point(&bc), sink.threshold() + br) {
+                if !boxes_may(g[1].aabb.dist2_point(&bc), sink.threshold_for(mv2) + br) {
                     continue;
                 }
                 for j in 0..NUM_LINKS {
                     let cj = &g[1].capsules[j];
                     if self.capsule_pair(
                         sink,
+                        mv2,
                         (ArmId::Needle, i, ci, bl[0][i]),
                         (ArmId::Gripper, j, cj, bl[1][j]),
                     ) {
@@ -453,6 +568,7 @@ impl World {
         // 3. The needle against the floor, the spheres and both arms.
         let Some(placement) = req.needle else { return };
         let holder = placement.holder.index();
+        let nm = sink.moves(holder);
         let pose = self.needle.world_pose(&placement, &g[holder].tool);
         let nr = self.needle.sphere_radius + req.inflate[holder];
         let nb = self.needle.bound_radius + req.inflate[holder];
@@ -468,23 +584,23 @@ impl World {
                 have_pts = true;
             }
         };
-        if nc.z - nb - floor_z < sink.threshold() {
+        if nc.z - nb - floor_z < sink.threshold_for(nm) {
             points(&mut pts);
             for (k, p) in pts.iter().enumerate().take(n) {
                 let clear = p.z - nr - floor_z;
-                if clear < sink.threshold() && sink.floor(Body::Needle(k), clear) {
+                if clear < sink.threshold_for(nm) && sink.floor(Body::Needle(k), clear) {
                     return;
                 }
             }
         }
         for (si, (sc, sr)) in self.spheres.iter().enumerate() {
-            if !may_be_below((nc - sc).norm_squared(), nb + sr, sink.threshold()) {
+            if !may_be_below((nc - sc).norm_squared(), nb + sr, sink.threshold_for(nm)) {
                 continue;
             }
             points(&mut pts);
             for (k, p) in pts.iter().enumerate().take(n) {
                 let d2 = (p - sc).norm_squared();
-                if may_be_below(d2, nr + sr, sink.threshold())
+                if may_be_below(d2, nr + sr, sink.threshold_for(nm))
                     && sink.pair(Body::Needle(k), Body::Sphere(si), d2, nr + sr)
                 {
                     return;
@@ -493,7 +609,8 @@ impl World {
         }
         for (ai, arm) in ArmId::ALL.iter().enumerate() {
             let geo = &g[ai];
-            if !boxes_may(geo.aabb.dist2_point(&nc), sink.threshold() + nb) {
+            let nma = nm || sink.moves(ai);
+            if !boxes_may(geo.aabb.dist2_point(&nc), sink.threshold_for(nma) + nb) {
                 continue;
             }
             for (k, c) in geo.capsules.iter().enumerate() {
@@ -502,13 +619,13 @@ impl World {
                     continue;
                 }
                 let (bc, br) = bl[ai][k];
-                if !may_be_below((bc - nc).norm_squared(), br + nb, sink.threshold()) {
+                if !may_be_below((bc - nc).norm_squared(), br + nb, sink.threshold_for(nma)) {
                     continue;
                 }
                 points(&mut pts);
                 for (m, p) in pts.iter().enumerate().take(n) {
                     let d2 = point_segment_dist2(p, &c.a, &c.b);
-                    if may_be_below(d2, c.r + nr, sink.threshold())
+                    if may_be_below(d2, c.r + nr, sink.threshold_for(nma))
                         && sink.pair(Body::Arm(*arm, link), Body::Needle(m), d2, c.r + nr)
                     {
                         return;
@@ -523,15 +640,20 @@ impl World {
     fn capsule_pair<S: Sink>(
         &self,
         sink: &mut S,
+        moving: bool,
         (arm_i, i, ci, (bci, bri)): (ArmId, usize, &Capsule, (Vector3<f64>, f64)),
         (arm_j, j, cj, (bcj, brj)): (ArmId, usize, &Capsule, (Vector3<f64>, f64)),
     ) -> bool {
-        if !may_be_below((bci - bcj).norm_squared(), bri + brj, sink.threshold()) {
+        if !may_be_below(
+            (bci - bcj).norm_squared(),
+            bri + brj,
+            sink.threshold_for(moving),
+        ) {
             return false;
         }
         let d2 = segment_segment_dist2(&ci.a, &ci.b, &cj.a, &cj.b);
         let rsum = ci.r + cj.r;
-        may_be_below(d2, rsum, sink.threshold())
+        may_be_below(d2, rsum, sink.threshold_for(moving))
             && sink.pair(
                 Body::Arm(arm_i, Link::ALL[i]),
                 Body::Arm(arm_j, Link::ALL[j]),

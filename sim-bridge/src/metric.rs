@@ -4,7 +4,7 @@
 //! only (and the description is what the robot hash covers).
 
 use crate::description::{ArmDescription, Corridor, JointLimits, Setup};
-use crate::ids::ArmId;
+use crate::ids::{ArmId, Link};
 
 /// Weighted joint-space distance `sqrt(sum_i (w_i (a_i - b_i))^2)` over `[t1, t2, t3, d, jaw]`.
 ///
@@ -100,4 +100,100 @@ pub fn cartesian_bound_of(
         s += k * k;
     }
     s.sqrt() * delta
+}
+
+/// How many of the chain's joints move a link, in chain order `t1, t2, t3, d, jaw`: the
+/// column lies on the `t1` axis (0), the offset turns with `t1` (1), the two elbow links with
+/// `t1, t2` (2), the wrist with `t3` too (3), the carriage and the shaft with `d` too (4),
+/// the jaw halves with the jaw too (5). The needle rides on the tool frame (4).
+pub const fn link_depth(link: Link) -> usize {
+    match link {
+        Link::Column => 0,
+        Link::Offset => 1,
+        Link::LinkL4 | Link::LinkL3 => 2,
+        Link::Wrist => 3,
+        Link::Carriage | Link::Shaft => 4,
+        Link::JawLeft | Link::JawRight => 5,
+    }
+}
+
+/// The depth of a carried needle (see [`link_depth`]).
+pub const NEEDLE_DEPTH: usize = 4;
+
+/// Bounds on how fast bodies of the arms move, and move relative to each other, per unit of
+/// weighted joint-space distance.
+///
+/// # Behavior
+/// A body of depth `k` (see [`link_depth`]) is moved only by the first `k` joints, each
+/// by at most its lever ([`lever_bounds`]) per unit of that joint, so it moves at most
+/// `sqrt(Σ_{i<k} (lever_i / w_i)²)` per weighted unit (Cauchy–Schwarz, as in
+/// [`cartesian_bound`]). Two bodies of the same arm at depths `j <= k` are moved together,
+/// rigidly, by the first `j` joints, which keeps their distance; only joints `j..k` change
+/// it. An arm that stays put has rate 0. So a carried needle and its holder's shaft never
+/// approach each other, and the base links of a moving arm barely move.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionRates {
+    /// `abs[arm][k]`: a body of depth `k` of `arm`.
+    abs: [[f64; 6]; 2],
+    /// `rel[arm][j][k]`: two bodies of `arm` at depths `j <= k`.
+    rel: [[[f64; 6]; 6]; 2],
+}
+
+impl MotionRates {
+    /// The rates of `setup`'s arms; `moving[arm]` false makes that arm's rates 0.
+    pub fn new(setup: &Setup, moving: [bool; 2]) -> MotionRates {
+        let mut abs = [[0.0; 6]; 2];
+        let mut rel = [[[0.0; 6]; 6]; 2];
+        for arm in ArmId::ALL {
+            let a = arm.index();
+            if !moving[a] {
+                continue;
+            }
+            let lev = lever_bounds(setup, arm);
+            let w = setup.corridor.joint_weights;
+            // cum[k] = Σ_{i<k} (lever_i / w_i)².
+            let mut cum = [0.0; 6];
+            for i in 0..5 {
+                let g = lev[i] / w[i];
+                cum[i + 1] = cum[i] + g * g;
+            }
+            for k in 0..6 {
+                abs[a][k] = cum[k].sqrt();
+                for j in 0..=k {
+                    let d = (cum[k] - cum[j]).max(0.0).sqrt();
+                    rel[a][j][k] = d;
+                    rel[a][k][j] = d;
+                }
+            }
+        }
+        MotionRates { abs, rel }
+    }
+
+    /// Whether any body of `arm` moves.
+    #[inline]
+    pub fn moves(&self, arm: usize) -> bool {
+        self.abs[arm][5] > 0.0
+    }
+
+    /// The largest rate of any pair (for pruning).
+    #[inline]
+    pub fn max_pair(&self) -> f64 {
+        2.0 * self.abs[0][5].max(self.abs[1][5])
+    }
+
+    /// A body of `arm` at depth `k` against something that does not move.
+    #[inline]
+    pub fn single(&self, arm: usize, k: usize) -> f64 {
+        self.abs[arm][k]
+    }
+
+    /// Two bodies `(arm, depth)`: the rate at which their distance can change.
+    #[inline]
+    pub fn pair(&self, (a, j): (usize, usize), (b, k): (usize, usize)) -> f64 {
+        if a == b {
+            self.rel[a][j][k]
+        } else {
+            self.abs[a][j] + self.abs[b][k]
+        }
+    }
 }

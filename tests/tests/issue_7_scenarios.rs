@@ -64,20 +64,6 @@ fn issue_7_every_scenario_of_the_default_scene() {
                 instance.as_str(),
                 &["--scenario", &sc.name, "--fixed-handoff"],
             );
-            if sc.name == "paper_literal" {
-                // Known limitation (reported): the paper's goal clears the needle arm's
-                // shaft by 0.93 mm, less than the ~1 mm the controller's acceptance check
-                // inflates by (half its 0.001 resolution step). It must fail clearly, name
-                // the pair, and nothing may be sent to the controller.
-                assert_eq!(code, 1, "{v}");
-                let why = v["failure_reason"].as_str().unwrap();
-                assert!(
-                    why.contains("Collision") && why.contains("gripper_arm"),
-                    "{v}"
-                );
-                assert_eq!(v["path_id"].as_u64(), Some(0), "{v}");
-                continue;
-            }
             assert_eq!(
                 v["success"],
                 Value::Bool(true),
