@@ -191,6 +191,8 @@ struct StateReport {
     runs: Vec<u64>,
     forwarded: u64,
     dropped: u64,
+    /// Each time the needle fell out of a jaw within one controller run (nothing may drop it).
+    needle_drops: Vec<String>,
 }
 
 fn state_thread(
@@ -208,8 +210,10 @@ fn state_thread(
         runs: Vec::new(),
         forwarded: 0,
         dropped: 0,
+        needle_drops: Vec::new(),
     };
     let mut last_fwd: Option<ArmState> = None;
+    let mut last_holder: Option<(u64, u32)> = None;
     let mut injected = false;
     let mut idle = 0u32;
     while !shared.stop.load(Ordering::Relaxed) {
@@ -234,6 +238,25 @@ fn state_thread(
             r.runs.push(s.header.run_id);
         }
         r.limits.observe(&s);
+        let free = NeedleHolder::Free.tag();
+        if let Some((run, prev)) = last_holder
+            && run == s.header.run_id
+            && prev != free
+            && s.needle_holder == free
+        {
+            r.needle_drops.push(format!(
+                "run {:016x} tick {} path {} step {} {:?}: jaws {:.3} / {:.3}, held by {}",
+                s.header.run_id,
+                s.tick,
+                s.path_id,
+                s.step,
+                mode(&s),
+                s.arms[0].setpoint_p[4],
+                s.arms[1].setpoint_p[4],
+                holder_name(prev)
+            ));
+        }
+        last_holder = Some((s.header.run_id, s.needle_holder));
         // Injected at once: a short self-test run may never leave its warm-up.
         if !injected && shared.self_test.load(Ordering::Relaxed) {
             // Self-test: a copy of a real state with the gripper's first joint past its limit.
@@ -600,6 +623,30 @@ impl Driver {
                 return None;
             }
             std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Resets the scenario after a needle drop (sim-only), then waits for the needle to be
+    /// held again.
+    fn reset_dropped_needle(&mut self) {
+        self.note("the needle was dropped: resetting the scenario");
+        self.count("needle_resets");
+        self.commands_sent += 1;
+        if let Err(e) = self
+            .commands
+            .send(CommandKind::Reset, SCENARIO, ACK_TIMEOUT)
+        {
+            self.commands_unacked += 1;
+            self.fail(format!("Reset after a needle drop not acknowledged: {e}"));
+        }
+        if self
+            .wait_state(Duration::from_secs(5), |s| {
+                s.needle_holder != NeedleHolder::Free.tag()
+            })
+            .is_none()
+        {
+            self.fail("the needle is still dropped 5 s after a reset".into());
+            std::thread::sleep(Duration::from_secs(1));
         }
     }
 
@@ -1744,6 +1791,15 @@ fn run() -> Result<bool> {
         if elapsed >= a.duration {
             break;
         }
+        if d.shared
+            .latest()
+            .is_some_and(|s| s.needle_holder == NeedleHolder::Free.tag())
+        {
+            // A dropped needle holds everything (requests are refused until a reset): the
+            // state thread has counted it as a failure; reset so the soak goes on.
+            d.reset_dropped_needle();
+            continue;
+        }
         ops += 1;
         match d.rng.random_range(0..100u32) {
             0..25 => d.op_move(ArmId::Gripper)?,
@@ -1851,6 +1907,19 @@ fn run() -> Result<bool> {
         ),
     );
     v.check(
+        "needle.kept",
+        st.needle_drops.is_empty(),
+        if st.needle_drops.is_empty() {
+            "the needle never fell out of a jaw".to_string()
+        } else {
+            format!(
+                "{} drops; first: {}",
+                st.needle_drops.len(),
+                st.needle_drops[..st.needle_drops.len().min(3)].join(" | ")
+            )
+        },
+    );
+    v.check(
         "collision",
         col.checked_step_rule + col.checked_holder_only > 0 && col.collisions == 0 && st.dropped == 0,
         format!(
@@ -1900,10 +1969,12 @@ fn run() -> Result<bool> {
         let f = &d.fds[i];
         v.check(
             &format!("fds.{name}"),
-            f.samples >= 3 && f.growth().is_some_and(|x| x <= 0),
+            // A leak stays: judged on the last sample (an fd open for a moment while a
+            // sample is taken, e.g. during dead-node cleanup, is not one).
+            f.samples >= 3 && f.settled().is_some_and(|x| x <= 0),
             format!(
-                "open fds baseline {:?}, max {:?} over {} samples",
-                f.baseline, f.max, f.samples
+                "open fds baseline {:?}, last {:?}, max {:?} over {} samples",
+                f.baseline, f.last, f.max, f.samples
             ),
         );
     }

@@ -87,6 +87,11 @@ impl Growth {
         self.samples = 0;
     }
 
+    /// The growth of the last sample over the baseline.
+    pub fn settled(&self) -> Option<i64> {
+        Some(self.last? as i64 - self.baseline? as i64)
+    }
+
     /// The growth of the highest sample over the baseline.
     pub fn growth(&self) -> Option<i64> {
         Some(self.max? as i64 - self.baseline? as i64)
