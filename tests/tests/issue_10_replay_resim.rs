@@ -114,15 +114,49 @@ fn event_tick(r: &Recording, kind: EventKind) -> u64 {
         .tick
 }
 
-/// The setpoint bits of both arms per tick relative to acceptance, up to the finish.
-fn setpoints(r: &Recording) -> (u64, BTreeMap<u64, Vec<u64>>) {
+/// The tick the path's time counts from: the last executed tick before the one that
+/// accepted it (the accepting tick advances the path by the time since that one, which is
+/// two periods when the loop missed a tick just then).
+fn base_tick(r: &Recording) -> u64 {
     let acc = event_tick(r, EventKind::PathAccepted);
+    r.arm_states()
+        .map(|s| s.tick)
+        .filter(|&t| t < acc)
+        .max()
+        .unwrap_or(acc.saturating_sub(1))
+}
+
+/// The setpoint bits of both arms per tick of path time (ticks since [`base_tick`]), up to
+/// the finish; and the finish in path time.
+fn setpoints(r: &Recording) -> (u64, BTreeMap<u64, Vec<u64>>) {
+    let base = base_tick(r);
     let fin = event_tick(r, EventKind::PathFinished);
     let mut out = BTreeMap::new();
-    for s in r.arm_states().filter(|s| (acc..=fin).contains(&s.tick)) {
-        out.insert(s.tick - acc, bits(s));
+    for s in r
+        .arm_states()
+        .filter(|s| (base + 1..=fin).contains(&s.tick))
+    {
+        out.insert(s.tick - base, bits(s));
     }
-    (fin - acc, out)
+    (fin - base, out)
+}
+
+/// The first path time (ticks since [`base_tick`]) at which the controller had skipped a
+/// tick, `u64::MAX` if none: consecutive states (by `seq`) more ticks apart than their
+/// sequence numbers.
+fn first_missed(r: &Recording) -> u64 {
+    let base = base_tick(r);
+    let fin = event_tick(r, EventKind::PathFinished);
+    let mut prev: Option<&ArmState> = None;
+    for s in r.arm_states().filter(|s| (base..=fin).contains(&s.tick)) {
+        if let Some(p) = prev
+            && s.tick - p.tick > s.header.seq.saturating_sub(p.header.seq)
+        {
+            return p.tick - base;
+        }
+        prev = Some(s);
+    }
+    u64::MAX
 }
 
 fn bits(s: &ArmState) -> Vec<u64> {
@@ -151,12 +185,34 @@ fn resimulation_reproduces_the_setpoints_and_replay_reproduces_the_recording() {
     let r2 = Recording::read(&second).unwrap();
     let (len1, s1) = setpoints(&r1);
     let (len2, s2) = setpoints(&r2);
-    assert_eq!(len1, len2, "execution lengths differ");
+    // A tick the loop missed (it woke more than a period late, which a loaded 2-core
+    // machine does now and then) is made up by one step of two periods: the same nominal
+    // time, but float sums taken in another order, so from there on the setpoints agree to
+    // rounding only, and the finish may fall one tick either side.
+    let missed = first_missed(&r1).min(first_missed(&r2));
+    if missed == u64::MAX {
+        assert_eq!(len1, len2, "execution lengths differ");
+    } else {
+        assert!(
+            len1.abs_diff(len2) <= 1,
+            "execution lengths {len1} vs {len2}"
+        );
+    }
     assert!(len1 > 200, "a move of only {len1} ticks");
     let mut compared = 0;
     for (k, v) in &s1 {
         if let Some(w) = s2.get(k) {
-            assert_eq!(v, w, "setpoints differ at acceptance + {k} ticks");
+            if *k < missed {
+                assert_eq!(v, w, "setpoints differ at path time {k} ticks");
+            } else {
+                for (a, b) in v.iter().zip(w) {
+                    let (a, b) = (f64::from_bits(*a), f64::from_bits(*b));
+                    assert!(
+                        (a - b).abs() <= 1e-9 * (1.0 + a.abs()),
+                        "setpoints differ at path time {k} ticks (after a missed tick at {missed}): {a} vs {b}"
+                    );
+                }
+            }
             compared += 1;
         }
     }
