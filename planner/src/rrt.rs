@@ -6,7 +6,8 @@
 //!    path can be shorter.
 //! 3. First solution, by the algorithm chosen:
 //!    - `ConnectStar`/`Connect`: RRT-Connect. Each extension *walks* from the tree node
-//!      towards the target at the resolution step and keeps the valid prefix, so a blocked
+//!      towards the target (at the resolution step, or by free radii in a certifying space:
+//!      `walk_certified`) and keeps the valid prefix, so a blocked
 //!      extension wastes one check instead of a whole edge. Nodes are placed on walk states
 //!      only, so each tree edge is exactly an edge of the canonical check
 //!      (`n = ceil(L/res)` equal steps) and an independent re-check sees the same states.

@@ -264,8 +264,6 @@ struct Reach<'r> {
     rates: &'r MotionRates,
     /// The needle's holder (the needle moves with it).
     holder: usize,
-    /// Largest rate of a pair (the pruning threshold's factor).
-    rate_max: f64,
     /// The least radius so far (0: a pair overlaps).
     best: f64,
 }
@@ -305,11 +303,8 @@ impl Sink for Reach<'_> {
     #[inline(always)]
     fn threshold(&self) -> f64 {
         // A pair of clearance c and rate k lowers the radius only if c < best·k ≤ best·k_max.
-        if self.rate_max > 0.0 {
-            self.best * self.rate_max
-        } else {
-            0.0
-        }
+        let k_max = self.rates.max_pair();
+        if k_max > 0.0 { self.best * k_max } else { 0.0 }
     }
     #[inline(always)]
     fn pair(&mut self, a: Body, b: Body, d2: f64, rsum: f64) -> bool {
@@ -464,7 +459,6 @@ impl World {
         let mut reach = Reach {
             rates,
             holder: req.needle.map_or(0, |n| n.holder.index()),
-            rate_max: rates.max_pair(),
             best: cap,
         };
         self.visit(g, req, &mut reach);
