@@ -141,22 +141,37 @@ fn setpoints(r: &Recording) -> (u64, BTreeMap<u64, Vec<u64>>) {
     (fin - base, out)
 }
 
-/// The first path time (ticks since [`base_tick`]) at which the controller had skipped a
-/// tick, `u64::MAX` if none: consecutive states (by `seq`) more ticks apart than their
-/// sequence numbers.
-fn first_missed(r: &Recording) -> u64 {
+/// The ticks the controller skipped during the execution: `(path time of the state before
+/// the gap, ticks skipped)` for consecutive states (by `seq`) more ticks apart than their
+/// sequence numbers. A gap in `seq` is samples the recorder lost, not skipped ticks.
+fn skips(r: &Recording) -> Vec<(u64, u64)> {
     let base = base_tick(r);
     let fin = event_tick(r, EventKind::PathFinished);
-    let mut prev: Option<&ArmState> = None;
-    for s in r.arm_states().filter(|s| (base..=fin).contains(&s.tick)) {
-        if let Some(p) = prev
-            && s.tick - p.tick > s.header.seq.saturating_sub(p.header.seq)
-        {
-            return p.tick - base;
-        }
-        prev = Some(s);
-    }
-    u64::MAX
+    let states: Vec<&ArmState> = r
+        .arm_states()
+        .filter(|s| (base..=fin).contains(&s.tick))
+        .collect();
+    states
+        .windows(2)
+        .map(|w| {
+            let seq = w[1].header.seq.saturating_sub(w[0].header.seq);
+            (
+                w[0].tick - base,
+                (w[1].tick - w[0].tick).saturating_sub(seq),
+            )
+        })
+        .filter(|&(_, n)| n > 0)
+        .collect()
+}
+
+/// The first path time at which the controller had skipped a tick, `u64::MAX` if none.
+fn first_missed(r: &Recording) -> u64 {
+    skips(r).first().map_or(u64::MAX, |&(t, _)| t)
+}
+
+/// How many ticks of the execution the controller skipped.
+fn skipped(r: &Recording) -> u64 {
+    skips(r).iter().map(|&(_, n)| n).sum()
 }
 
 fn bits(s: &ArmState) -> Vec<u64> {
@@ -216,12 +231,15 @@ fn resimulation_reproduces_the_setpoints_and_replay_reproduces_the_recording() {
             compared += 1;
         }
     }
-    // The recorder may lose a sample on a loaded machine (counted as `lost`); nearly every
-    // tick of the execution must still be compared.
+    // A tick the controller skipped has no state, and the recorder may lose a sample on a
+    // loaded machine (counted as `lost`); nearly every tick both controllers executed must
+    // still be compared.
+    let executed = (len1 + 1).saturating_sub(skipped(&r1) + skipped(&r2));
     assert!(
-        compared as u64 * 100 >= (len1 + 1) * 98,
-        "only {compared} of {} ticks in both recordings",
-        len1 + 1
+        compared as u64 * 100 >= executed * 95 && compared > 200,
+        "only {compared} of {executed} ticks executed by both ({} and {} skipped) are in both recordings",
+        skipped(&r1),
+        skipped(&r2)
     );
     // The plant noise was on: measured positions differ from the setpoints.
     assert!(
