@@ -53,3 +53,38 @@ fn replan_loop_single_joint() {
     // exactly one cycle (within 1e-6 s).
     assert_eq!(consistent, arrived);
 }
+
+/// Multi-joint cases of the seed-4 selection that did not arrive before profile tails got
+/// their time slack (`step1::CUSP_TIME_TOL`): the rounding a state gathers over 64–137 s of
+/// re-planning pushed a joint that ends on its own time-optimal tail (a coast at the
+/// acceleration limit into the arrival arc, or the arrival arc itself) just beyond it, and
+/// its next-shortest profile was a reversal of 154–177 s.
+#[test]
+fn replan_loop_long_multi_joint_cases() {
+    let p = format!(
+        "{}/../tests/fixtures/otg/cases.jsonl",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&p).unwrap();
+    for id in [48, 98, 191, 247] {
+        let c: Case = text
+            .lines()
+            .map(|l| serde_json::from_str::<Case>(l).unwrap())
+            .find(|c| c.id == id)
+            .unwrap();
+        assert!(c.dofs > 1);
+        let r = replan(c.id, &c.input().unwrap(), 0.001);
+        assert!(r.error.is_none(), "case {id}: {:?}", r.error);
+        assert!(
+            r.arrived,
+            "case {id} ({} joints, T0 {} s) did not arrive",
+            c.dofs, r.t0
+        );
+        assert!(r.max_jump <= 1e-6, "case {id}: max_jump {}", r.max_jump);
+        let e = r.final_error.unwrap();
+        assert!(
+            e.p <= 1e-8 && e.v <= 1e-8 && e.a <= 1e-10,
+            "case {id}: {e:?}"
+        );
+    }
+}

@@ -52,6 +52,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 },
             };
             writeln!(out, "{}", serde_json::to_string(&r)?)?;
+            // A long case takes seconds: show each result as it comes.
+            out.flush()?;
         }
         return Ok(());
     }

@@ -121,6 +121,26 @@ pub fn touch_tol(d: &Dof) -> f64 {
     1e-10 * d.pd.abs() + 4e-13 * (1.0 + d.start.p.abs())
 }
 
+/// Time tolerance of an extremal profile through a cusp of the cruise family (a profile
+/// tail: the middle phase passed, or a coast at the acceleration limit straight into the
+/// arrival arc), in seconds.
+///
+/// A state sampled from a long trajectory carries the rounding of every earlier cycle: the
+/// velocity's rounding times the remaining time, summed over the cycles, measured at 6.6e-11
+/// (1.1e-11 s at 5.8 rad/s) after 79 s of 1 kHz re-planning. That pushes the state a little
+/// beyond its own time-optimal profile, where no profile of about the same duration reaches
+/// the target exactly, and the next one is a reversal hundreds of seconds long. Accepting
+/// the tail with this time slack (a final position error of at most |v3|·slack, far below
+/// the 1e-8 final tolerance) keeps the loop on its trajectory. It is a time, so it never
+/// applies at v3 = 0: a tiny rest-to-rest move is not mistaken for a wait.
+pub const CUSP_TIME_TOL: f64 = 1e-10;
+
+/// The touch tolerance at a cusp with cruise velocity `v3`.
+#[inline]
+pub fn cusp_tol(d: &Dof, v3: f64) -> f64 {
+    touch_tol(d) + v3.abs() * CUSP_TIME_TOL
+}
+
 /// The single constant-jerk arc onto the target, if the state lies on one (velocity and
 /// distance match up to rounding). This is also valid from states whose stop velocity is
 /// beyond vmax (the tail of a profile towards a target with |a| > 0), so it is checked
@@ -134,7 +154,9 @@ pub fn single_arc(d: &Dof) -> Option<Component> {
         return None;
     }
     let dist = ta * (d.start.v + ta * (0.5 * a0 + ta * ja / 6.0));
-    ((d.pd - dist).abs() <= touch_tol(d)).then_some(Component {
+    // An arc is a profile tail: the same time slack as at a cusp.
+    let tol = cusp_tol(d, d.start.v.abs().max(d.target.v.abs()));
+    ((d.pd - dist).abs() <= tol).then_some(Component {
         t_lo: ta,
         t_hi: ta,
         kind: Kind::Arc { j: ja },
@@ -187,6 +209,13 @@ pub fn feasible(d: &Dof) -> Feasible {
     roots.push(Param::at(-vmax));
     roots.push(Param::at(vmax));
     roots.push(Param::at(0.0));
+    // The cusps themselves, with the time slack of a profile tail (see [`CUSP_TIME_TOL`]).
+    for c in [d.s0, d.s1] {
+        let fc = f(Param::at(c));
+        if c != 0.0 && fc.abs() > touch && fc.abs() <= cusp_tol(d, c) {
+            roots.push(Param::at(c));
+        }
+    }
     roots.sort();
 
     let g = |v: Param| {
@@ -224,7 +253,7 @@ pub fn feasible(d: &Dof) -> Feasible {
     // (f touching zero from the wrong side): an isolated duration. This is the remaining
     // tail of a profile whose middle phase has passed, the common re-plan case.
     for &r in xs {
-        if r.x() != 0.0 && (d.pd - d.cruise(r).0).abs() <= touch {
+        if r.x() != 0.0 && (d.pd - d.cruise(r).0).abs() <= cusp_tol(d, r.x()) {
             let t = g(r);
             out.push(Component {
                 t_lo: t,
