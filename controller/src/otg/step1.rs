@@ -90,16 +90,22 @@ impl Feasible {
         }
     }
 
-    /// The first component containing `t` within `eps`, if any.
+    /// The first component containing `t` within `eps` (an isolated duration within
+    /// `eps` + [`TAIL_SYNC_TOL`]), if any.
     pub fn find(&self, t: f64, eps: f64) -> Option<&Component> {
-        // Prefer a component that contains t strictly, then one within eps.
+        // Prefer a component that contains t strictly, then one within the tolerance.
         let inside = self.comps[..self.n]
             .iter()
             .find(|c| t >= c.t_lo && t <= c.t_hi);
         inside.or_else(|| {
-            self.comps[..self.n]
-                .iter()
-                .find(|c| t >= c.t_lo - eps && t <= c.t_hi + eps)
+            self.comps[..self.n].iter().find(|c| {
+                let e = if c.t_lo == c.t_hi {
+                    eps + TAIL_SYNC_TOL
+                } else {
+                    eps
+                };
+                t >= c.t_lo - e && t <= c.t_hi + e
+            })
         })
     }
 }
@@ -134,6 +140,15 @@ pub fn touch_tol(d: &Dof) -> f64 {
 /// the 1e-8 final tolerance) keeps the loop on its trajectory. It is a time, so it never
 /// applies at v3 = 0: a tiny rest-to-rest move is not mistaken for a wait.
 pub const CUSP_TIME_TOL: f64 = 1e-10;
+
+/// Synchronization tolerance of an isolated duration (a profile tail), in seconds.
+///
+/// Joints whose tails were synchronized to one duration drift apart by the same rounding
+/// ([`CUSP_TIME_TOL`]): measured 6.4e-11 s between three joints after 316 s of 1 kHz
+/// re-planning (10 joints, fixture case 432). An isolated duration cannot stretch, so
+/// without this the synchronization skipped to a 421 s reversal. Step 2 builds such a joint
+/// at its own duration and lets it continue with the target's motion for the difference.
+pub const TAIL_SYNC_TOL: f64 = 1e-9;
 
 /// The touch tolerance at a cusp with cruise velocity `v3`.
 #[inline]

@@ -49,8 +49,13 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                     map(lo, hi, illinois(&mut h, 0.0, ha, 1.0, hb, tol))
                 }
             };
+            // A duration past an isolated component (accepted within the synchronization's
+            // tolerance) is not stretched by a cruise: that would add v3·Δt of distance,
+            // hidden at the end by the target snap but carried by every later state of a
+            // re-plan loop. The profile ends at its own duration instead, and the joint
+            // continues with the target's motion for the remaining Δt.
             let (_, tt) = d.cruise(v3);
-            d.build_cruise(v3, (t - tt).max(0.0), prof)
+            d.build_cruise(v3, (t.min(c.t_hi) - tt).max(0.0), prof)
         }
     }
 }
