@@ -5,12 +5,14 @@
 //! 2. The straight start–goal edge is checked; if valid the run ends (`Direct`), since no
 //!    path can be shorter.
 //! 3. First solution, by the algorithm chosen:
-//!    - `ConnectStar`/`Connect`: RRT-Connect. Each extension *walks* from the tree node
-//!      towards the target (at the resolution step, or by free radii in a certifying space:
-//!      `walk_certified`) and keeps the valid prefix, so a blocked
-//!      extension wastes one check instead of a whole edge. Nodes are placed on walk states
-//!      only, so each tree edge is exactly an edge of the canonical check
-//!      (`n = ceil(L/res)` equal steps) and an independent re-check sees the same states.
+//!    - `ConnectStar`/`Connect`: balanced RRT-Connect (the smaller tree grows next). Each
+//!      extension *walks* from the tree node towards the target in steps of `range`: in a
+//!      sampled space each step is checked end state first, then its interior in bisection
+//!      order, and refused whole at its first invalid state; in a certifying space the walk
+//!      advances by free radii (`walk_certified`) and keeps what is certified. Nodes are
+//!      placed on walk states only, so each tree edge is exactly an edge of the canonical
+//!      check (`n = ceil(L/res)` equal steps) and an independent re-check sees the same
+//!      states.
 //!    - `Star`/`InformedStar`: RRT* from the start, with goal bias and a cost-to-go bias
 //!      (the node nearest the goal is extended towards it).
 //! 4. Improvement (not for `Connect`): RRT* on one tree rooted at the start (the goal tree of
@@ -32,7 +34,9 @@ use shm_types::TerminatedBy;
 use crate::error::PlannerError;
 use crate::options::{Algorithm, CostPoint, Failure, PlanOutcome, PlannerOptions, Stats};
 use crate::simplify::simplify;
-use crate::space::{Checker, Exhausted, Space, distance, interpolate, required_radius};
+use crate::space::{
+    Checker, Exhausted, Space, bisection_order, distance, interpolate, required_radius,
+};
 use crate::tree::Tree;
 
 /// Tolerance on joint limits for start and goal (the schema's 1e-9).
@@ -41,6 +45,12 @@ pub const LIMIT_TOLERANCE: f64 = 1e-9;
 /// Walk states are spaced by `res * (1 - WALK_SHRINK)`, so that an edge between walk
 /// states `k` steps apart has `ceil(L/res) = k` exactly despite rounding.
 const WALK_SHRINK: f64 = 1e-9;
+
+/// The RRT-Connect step as a multiple of `range` (RRT* steers by `range` itself). Measured
+/// on the fixture suite (checks to the first solution, median of 105 runs per category):
+/// 1.25 gives several_spheres 474 / narrow_passage 257 / handoff_dual 360, against
+/// 541 / 239 / 298 at 1.0 and 457 / 301 / 378 at 1.5 (OMPL RRTConnect: 523 / 691 / 491).
+const CONNECT_RANGE: f64 = 1.25;
 
 /// Plan from `start` to `goal` in `space`.
 ///
@@ -211,6 +221,8 @@ struct Search<'a, S: Space + ?Sized> {
     start: Vec<f64>,
     goal: Vec<f64>,
     range: f64,
+    /// The RRT-Connect step ([`CONNECT_RANGE`] × `range`).
+    connect_range: f64,
     res: f64,
     t0: Instant,
     iterations: u64,
@@ -266,6 +278,7 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             start: start.to_vec(),
             goal: goal.to_vec(),
             range,
+            connect_range: CONNECT_RANGE * range,
             res: space.resolution(),
             t0,
             iterations: 0,
@@ -445,19 +458,22 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
     /// Walk from node `from` of `tree` towards `target`, checking states spaced by the
     /// resolution and keeping the valid prefix; a node is placed at least every `range`.
     ///
+    /// `to_node`: the target is a node of the other tree (valid, counted when it was added):
+    /// it is not checked again and does not become a node of this tree. Otherwise a reached
+    /// target becomes a node and `last` is it.
+    ///
     /// # Returns
     /// `(last, reached)`: the last node of the walk (or `from`) and whether `target` itself
-    /// was valid and reached (the edge `last`–`target` is then valid and shorter than the
-    /// resolution). With `add_target`, a reached target becomes a node and `last` is it.
+    /// was reached (the edge `last`–`target` is then valid and shorter than the resolution).
     fn walk(
         &mut self,
         tree: &mut Tree,
         from: u32,
         target: &[f64],
-        add_target: bool,
+        to_node: bool,
     ) -> Result<(u32, bool), Exhausted> {
         if self.chk.space.certifies_edges() {
-            return self.walk_certified(tree, from, target, add_target);
+            return self.walk_certified(tree, from, target, !to_node);
         }
         let a = tree.q(from).to_vec();
         let len = self.d(&a, target);
@@ -468,47 +484,62 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         } else {
             ((len / h).ceil() as usize).saturating_sub(1)
         };
-        let every = ((self.range / h).floor() as usize).max(1);
-        // The start state is a tree node, valid and counted when it was added: not re-checked
-        // (as OMPL's motion validator does not check an edge's first state).
+        let every = ((self.connect_range / h).floor() as usize).max(1);
+        // States 1..=m are the interior walk states, state m + 1 is the target. They are
+        // checked in steps of `every` states (one node spacing), as OMPL's RRT-Connect grows
+        // by `range` steps: a step's last state first, then its interior in bisection order,
+        // and a step with an invalid state is refused whole. Measured on the fixture suite
+        // (several_spheres, 105 runs), this needs 605 checks to the first solution (median)
+        // where a walk that checks in order and keeps the valid prefix needed 880: most
+        // refused steps are refused by their end, or by their mid-point, for one or two checks.
+        // The start state is a tree node, valid and counted when it was added.
         let mut last = from;
-        let mut since = 0usize;
         let mut p = vec![0.0; a.len()];
-        let mut prev = a.clone();
-        for i in 1..=m {
-            interpolate(&a, target, (i as f64 * h) / len, &mut p);
-            if !self.chk.state(&p)? {
-                // Back off from the obstacle: a node right at the boundary faces it, and
-                // extensions from it fail at once.
-                let back = backoff_steps(since, every);
-                if since > back {
-                    let t = ((i - 1 - back) as f64 * h) / len;
-                    interpolate(&a, target, t, &mut prev);
-                    last = tree.add(&prev, last);
-                }
+        let mut order = Vec::new();
+        let state = |i: usize, p: &mut [f64]| {
+            if i > m {
+                p.copy_from_slice(target);
+            } else {
+                interpolate(&a, target, (i as f64 * h) / len, p);
+            }
+        };
+        let mut i = 1;
+        loop {
+            let end = (i + every - 1).min(m + 1);
+            state(end, &mut p);
+            if !(end > m && to_node) && !self.chk.state(&p)? {
                 return Ok((last, false));
             }
-            since += 1;
-            if since == every {
-                last = tree.add(&p, last);
-                since = 0;
+            // The step runs from state i - 1 (the node `last`) to `end`.
+            bisection_order(end + 1 - i, &mut order);
+            for &k in &order {
+                state(i - 1 + k, &mut p);
+                if !self.chk.state(&p)? {
+                    return Ok((last, false));
+                }
             }
-            prev.copy_from_slice(&p);
+            if end > m {
+                // The target is reached. Without it as a node, the last interior state is
+                // one, so that the edge from `last` to the target is shorter than `res`.
+                if !to_node {
+                    last = tree.add(target, last);
+                } else if end > i {
+                    state(m, &mut p);
+                    last = tree.add(&p, last);
+                }
+                return Ok((last, true));
+            }
+            state(end, &mut p);
+            last = tree.add(&p, last);
+            i = end + 1;
         }
-        let ok = self.chk.state(target)?;
-        if since > 0 {
-            last = tree.add(&prev, last);
-        }
-        if ok && add_target {
-            last = tree.add(target, last);
-        }
-        Ok((last, ok))
     }
 
     /// [`Self::walk`] in a certifying space: conservative advancement from node `from`
     /// towards `target` (each state's free radius says how far the next may be), nodes
     /// every `range` of certified length. On a failed state the walk keeps what is
-    /// certified, backing off a quarter of `range` from the failure as the sampled walk does.
+    /// certified, backing off a quarter of `range` from the failure (a node right at the
+    /// boundary faces it, and extensions from it fail at once).
     fn walk_certified(
         &mut self,
         tree: &mut Tree,
@@ -525,8 +556,8 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         let mut s: f64 = 0.0;
         loop {
             // Nodes every `range` of what is certified (not at the target: it is added below).
-            while last_s + self.range < s.min(len) {
-                last_s += self.range;
+            while last_s + self.connect_range < s.min(len) {
+                last_s += self.connect_range;
                 interpolate(&a, target, last_s / len, &mut p);
                 last = tree.add(&p, last);
             }
@@ -536,7 +567,7 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             interpolate(&a, target, s / len, &mut p);
             let r = self.chk.radius(&p, len - s)?;
             if r <= 0.0 || r < required_radius(s.min(len - s), self.res) {
-                let back = s - 0.25 * self.range;
+                let back = s - 0.25 * self.connect_range;
                 if back > last_s {
                     interpolate(&a, target, back / len, &mut p);
                     last = tree.add(&p, last);
@@ -574,8 +605,8 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             let Some((near, _)) = trees[a].kd.nearest(&x) else {
                 continue;
             };
-            self.steer(trees[a].q(near), &x, self.range, &mut target);
-            let step = self.walk(&mut trees[a], near, &target, true);
+            self.steer(trees[a].q(near), &x, self.connect_range, &mut target);
+            let step = self.walk(&mut trees[a], near, &target, false);
             let (last, _) = match step {
                 Ok(v) => v,
                 Err(_) => continue, // the stop check above ends the run
@@ -585,7 +616,7 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
                 let Some((nb, _)) = trees[b].kd.nearest(&xnew) else {
                     continue;
                 };
-                if let Ok((lb, true)) = self.walk(&mut trees[b], nb, &xnew, false) {
+                if let Ok((lb, true)) = self.walk(&mut trees[b], nb, &xnew, true) {
                     {
                         let [mut t0, t1] = trees;
                         // Join through the edge (a: last) – (b: lb).
@@ -599,7 +630,9 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
                     }
                 }
             }
-            a = b;
+            // Grow the smaller tree next (balanced RRT-Connect): measured on several_spheres,
+            // 541 checks to the first solution (median of 105 runs) against 605 alternating.
+            a = usize::from(trees[1].len() < trees[0].len());
         }
     }
 
@@ -856,13 +889,6 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             }
         }
     }
-}
-
-/// How many valid walk steps to give up before a blocking state (see [`Search::walk`]).
-fn backoff_steps(since: usize, every: usize) -> usize {
-    // A quarter of the node spacing: measured on the fixture suite, it cut the median checks
-    // to the first solution of RRT-Connect by up to 40 % (handoff_dual) against no back-off.
-    (every / 4).min(since)
 }
 
 /// A standard normal sample (Box–Muller; deterministic given the generator).

@@ -111,7 +111,7 @@ pub fn edge_steps(len: f64, res: f64) -> usize {
 /// steps): mid-point first, then the quarter points, ... Each index appears once.
 ///
 /// Collisions are usually in the interior, so this order finds them with few checks.
-fn bisection_order(n: usize, out: &mut Vec<usize>) {
+pub(crate) fn bisection_order(n: usize, out: &mut Vec<usize>) {
     out.clear();
     if n < 2 {
         return;

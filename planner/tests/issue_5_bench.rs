@@ -392,3 +392,39 @@ fn goal_unreachable_by_ik() {
         .pos;
     assert!((reached - tip).norm() < 1e-9);
 }
+
+/// Validity checks to the first solution, median per category over the five problems and
+/// seeds 0..11 (a check budget makes every run deterministic, so this is a machine-independent
+/// count), against OMPL 2.0.1 RRTConnect's median at 1 s (tests/fixtures/planning/ompl-results.md).
+#[test]
+fn checks_to_first_solution_at_most_ompl_rrtconnect() {
+    let ompl = [
+        ("easy", 176),
+        ("one_sphere", 224),
+        ("several_spheres", 523),
+        ("narrow_passage", 691),
+        ("handoff", 184),
+        ("handoff_dual", 491),
+    ];
+    for (category, limit) in ompl {
+        let mut checks = Vec::new();
+        for i in 0..5 {
+            let (problem, _) = load(&format!("{category}_{i}"));
+            for seed in 0..11 {
+                let run = BenchRun {
+                    algorithm: Algorithm::Connect,
+                    ..budget_run(200_000, seed)
+                };
+                let r = run_problem(&problem, &run).unwrap();
+                checks.push(r.outcome.stats.checks_to_first_solution.unwrap());
+            }
+        }
+        checks.sort_unstable();
+        let median = checks[checks.len() / 2];
+        println!("{category}: median {median} (OMPL RRTConnect {limit})");
+        assert!(
+            median <= limit,
+            "{category}: median checks to the first solution {median} > OMPL RRTConnect's {limit}"
+        );
+    }
+}
