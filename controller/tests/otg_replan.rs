@@ -58,8 +58,9 @@ fn replan_loop_single_joint() {
 /// their time slack (`step1::CUSP_TIME_TOL`, `step1::TAIL_SYNC_TOL`): the rounding a state
 /// gathers over 64–317 s of re-planning pushed a joint that ends on its own time-optimal
 /// tail (a coast at the acceleration limit into the arrival arc, or the arrival arc itself)
-/// just beyond it, or the tails of joints synchronized to one duration apart (case 432), and
-/// the next common duration was a reversal of 154–421 s.
+/// just beyond it, or the tails of joints synchronized to one duration apart (case 432), or
+/// a direct-branch tail out of its root tolerance (case 1831), and the next common duration
+/// was a reversal of 15–421 s.
 #[test]
 fn replan_loop_long_multi_joint_cases() {
     let p = format!(
@@ -67,7 +68,7 @@ fn replan_loop_long_multi_joint_cases() {
         env!("CARGO_MANIFEST_DIR")
     );
     let text = std::fs::read_to_string(&p).unwrap();
-    for id in [48, 98, 191, 247, 432] {
+    for id in [48, 98, 191, 247, 432, 1831] {
         let c: Case = text
             .lines()
             .map(|l| serde_json::from_str::<Case>(l).unwrap())

@@ -290,7 +290,9 @@ pub fn feasible(d: &Dof) -> Feasible {
         out.push(c);
     }
 
-    // Direct branches in both directions.
+    // Direct branches in both directions. They are profile tails too (what remains once a
+    // profile's middle phase has passed): the same time slack as at a cusp.
+    let touch_direct = cusp_tol(d, d.start.v.abs().max(d.target.v.abs()));
     for sigma in [1.0, -1.0] {
         for nf in [true, false] {
             let Some((lo, hi)) = d.direct_range(sigma, nf) else {
@@ -305,7 +307,7 @@ pub fn feasible(d: &Dof) -> Feasible {
                 None => f64::NAN,
             };
             let mut r = Roots::default();
-            find_roots(&mut fd, lo, hi, tol, touch, &mut r);
+            find_roots(&mut fd, lo, hi, tol, touch_direct, &mut r);
             for &x in r.as_slice() {
                 let dir = Direct {
                     sigma,
@@ -313,7 +315,7 @@ pub fn feasible(d: &Dof) -> Feasible {
                     x: x.x(),
                 };
                 if let Some((p, t)) = d.direct_eval(dir)
-                    && (d.pd - p).abs() <= touch
+                    && (d.pd - p).abs() <= touch_direct
                 {
                     out.push(Component {
                         t_lo: t,
