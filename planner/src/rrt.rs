@@ -507,7 +507,9 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         loop {
             let end = (i + every - 1).min(m + 1);
             state(end, &mut p);
-            if !(end > m && to_node) && !self.chk.state(&p)? {
+            // The target of a walk to the other tree's node is known to be valid.
+            let valid = (end > m && to_node) || self.chk.state(&p)?;
+            if !valid {
                 return Ok((last, false));
             }
             // The step runs from state i - 1 (the node `last`) to `end`.
