@@ -14,6 +14,7 @@
 use controller::motion::{JointLimits, Line};
 use controller::otg::{
     KinState, Limits, MAX_DOFS, PathPhase, PathTimer, WaypointInput, WaypointTrajectory,
+    polyline_distance,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -117,31 +118,9 @@ fn stop_at_every_waypoint(inp: &WaypointInput) -> f64 {
         .sum()
 }
 
-/// Weighted distance of `q` to the whole polyline (independent of the generator).
+/// Weighted distance of `q` to the whole polyline (the generator's own bound is not used).
 fn deviation(inp: &WaypointInput, q: &[f64; MAX_DOFS]) -> f64 {
-    let mut best = f64::INFINITY;
-    for i in 0..inp.count - 1 {
-        let (a, b) = (&inp.waypoints[i], &inp.waypoints[i + 1]);
-        let (mut ab2, mut aq_ab) = (0.0, 0.0);
-        for k in 0..DOFS {
-            let w2 = WEIGHTS[k] * WEIGHTS[k];
-            ab2 += w2 * (b[k] - a[k]) * (b[k] - a[k]);
-            aq_ab += w2 * (q[k] - a[k]) * (b[k] - a[k]);
-        }
-        let t = if ab2 > 0.0 {
-            (aq_ab / ab2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let d2: f64 = (0..DOFS)
-            .map(|k| {
-                let x = WEIGHTS[k] * (q[k] - (a[k] + t * (b[k] - a[k])));
-                x * x
-            })
-            .sum();
-        best = best.min(d2.sqrt());
-    }
-    best
+    polyline_distance(inp.dofs, &inp.weights, &inp.waypoints[..inp.count], q)
 }
 
 /// Checks v, a and finite-difference jerk of consecutive 1 kHz samples.

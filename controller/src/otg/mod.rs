@@ -48,4 +48,4 @@ pub use sync::{MAX_DURATION, Trajectory, calculate, validate};
 pub use types::{
     Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError, PositionLimits, Status,
 };
-pub use waypoints::{MAX_WAYPOINTS, WaypointInput, WaypointTrajectory};
+pub use waypoints::{MAX_WAYPOINTS, WaypointInput, WaypointTrajectory, polyline_distance};

@@ -49,6 +49,42 @@ const SHRINK: f64 = 0.97;
 /// Passes of the shrinking loop before the remaining offending corners are set to rest.
 const SHRINK_PASSES: usize = 400;
 
+/// The weighted distance `sqrt(Σ (w_k Δq_k)²)` of `q` to the polyline through `waypoints`
+/// (every segment, ends included): the norm of the corridor. For checking an executed
+/// trajectory, not for the cycle (it scans every segment). Infinite without waypoints.
+pub fn polyline_distance(dofs: usize, weights: &Joints, waypoints: &[Joints], q: &Joints) -> f64 {
+    let dofs = dofs.min(MAX_DOFS);
+    let point = |a: &Joints, b: &Joints, t: f64| -> f64 {
+        (0..dofs)
+            .map(|k| {
+                let x = weights[k] * (q[k] - (a[k] + t * (b[k] - a[k])));
+                x * x
+            })
+            .sum::<f64>()
+            .sqrt()
+    };
+    if let [only] = waypoints {
+        return point(only, only, 0.0);
+    }
+    let mut best = f64::INFINITY;
+    for w in waypoints.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let (mut ab2, mut aq_ab) = (0.0, 0.0);
+        for k in 0..dofs {
+            let w2 = weights[k] * weights[k];
+            ab2 += w2 * (b[k] - a[k]) * (b[k] - a[k]);
+            aq_ab += w2 * (q[k] - a[k]) * (b[k] - a[k]);
+        }
+        let t = if ab2 > 0.0 {
+            (aq_ab / ab2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        best = best.min(point(a, b, t));
+    }
+    best
+}
+
 /// The input of a waypoint sequence (fixed capacity, `Copy`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WaypointInput {

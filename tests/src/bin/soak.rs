@@ -834,6 +834,25 @@ impl Driver {
     // The work mix.
     // ---------------------------------------------------------------------------------
 
+    /// A draw of the mix (see the match in the main loop) for the first kind of work the
+    /// work-mix check requires that has not been counted yet.
+    fn missing_kind(&self) -> Option<u32> {
+        let c = |k: &str| self.counts.get(k).copied().unwrap_or(0);
+        let needed = [
+            ("preemptions", 64),
+            ("holds_resumed", 74),
+            ("estops_recovered", 84),
+            ("moves_gripper_arm", 0),
+            ("moves_needle_arm", 25),
+            ("handoffs_needle_arm_to_gripper_arm", 38),
+            ("handoffs_gripper_arm_to_needle_arm", 38),
+        ];
+        needed
+            .iter()
+            .find(|(k, _)| c(k) == 0)
+            .map(|&(_, draw)| draw)
+    }
+
     fn op_move(&mut self, arm: ArmId) -> Result<()> {
         if let Some((id, _)) = self.joint_goal(arm, false)? {
             let o = self.follow(id, true);
@@ -1801,7 +1820,13 @@ fn run() -> Result<bool> {
             continue;
         }
         ops += 1;
-        match d.rng.random_range(0..100u32) {
+        // Until the work-mix check has seen every kind of work it needs, the next operation
+        // is the first kind missing, so that a short run (60 s in CI, where a handoff takes
+        // 6–7 s) covers them all; then the mix is random. Only for the first 30 operations:
+        // a kind that keeps failing does not take the run over.
+        let missing = if ops <= 30 { d.missing_kind() } else { None };
+        let pick = missing.unwrap_or_else(|| d.rng.random_range(0..100u32));
+        match pick {
             0..25 => d.op_move(ArmId::Gripper)?,
             25..38 => d.op_move(ArmId::Needle)?,
             38..56 => d.op_handoff()?,
