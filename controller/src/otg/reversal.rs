@@ -204,9 +204,19 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                 )
             };
             let mut roots = Roots::default();
+            // Adjacent pieces share an end: its value is evaluated once.
+            let mut f_end = None;
             for k in 0..br.len() - 1 {
                 if br[k + 1] > br[k] {
-                    find_roots(&mut f, br[k], br[k + 1], tol, touch, &mut roots);
+                    f_end = Some(find_roots(
+                        &mut f,
+                        br[k],
+                        br[k + 1],
+                        tol,
+                        touch,
+                        &mut roots,
+                        f_end,
+                    ));
                 }
             }
             for x in roots.as_slice() {

@@ -101,6 +101,26 @@ pub fn map(lo: f64, hi: f64, th: f64) -> Param {
     }
 }
 
+/// [`map`] at the sample θ = i / [`SAMPLES`], from a table (no cosine).
+#[inline]
+fn sample(lo: f64, hi: f64, i: usize) -> Param {
+    // 0.5 (1 − cos(π i / 6)) for i = 1, 2, and its mirror from hi for i = 3, 4, 5.
+    const NEAR: [f64; 4] = [0.0, 0.066_987_298_107_780_65, 0.25, 0.5];
+    let w = hi - lo;
+    match i {
+        0 => Param::at(lo),
+        1 | 2 => Param {
+            base: lo,
+            off: w * NEAR[i],
+        },
+        3..SAMPLES => Param {
+            base: hi,
+            off: -w * NEAR[SAMPLES - i],
+        },
+        _ => Param::at(hi),
+    }
+}
+
 /// Illinois (modified regula falsi) on θ for g(θ) with g(a), g(b) of opposite signs (or one
 /// zero). Returns θ of the root. Stops when |g| <= tol or the bracket collapses.
 pub fn illinois(
@@ -162,6 +182,9 @@ const SAMPLES: usize = 6;
 
 /// Finds the roots of f on [lo, hi] (f(x) = value), including touching roots where the
 /// minimum of |f| is within `touch_tol`. Appends x values to `out`.
+///
+/// `f_lo`: f(lo) when the caller has it (the previous piece's end), saving one evaluation.
+/// Returns f(hi), for the next piece.
 pub fn find_roots(
     f: &mut impl FnMut(Param) -> f64,
     lo: f64,
@@ -169,20 +192,25 @@ pub fn find_roots(
     tol: f64,
     touch_tol: f64,
     out: &mut Roots,
-) {
+    f_lo: Option<f64>,
+) -> f64 {
     if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
-        if hi == lo && f(Param::at(lo)).abs() <= touch_tol {
+        let fl = f_lo.unwrap_or_else(|| f(Param::at(lo)));
+        if hi == lo && fl.abs() <= touch_tol {
             out.push(Param::at(lo));
         }
-        return;
+        return if hi == lo { fl } else { f(Param::at(hi)) };
     }
-    let mut g = |th: f64| f(map(lo, hi, th));
     let mut th = [0.0; SAMPLES + 1];
     let mut gv = [0.0; SAMPLES + 1];
     for i in 0..=SAMPLES {
         th[i] = i as f64 / SAMPLES as f64;
-        gv[i] = g(th[i]);
+        gv[i] = match (i, f_lo) {
+            (0, Some(v)) => v,
+            _ => f(sample(lo, hi, i)),
+        };
     }
+    let mut g = |th: f64| f(map(lo, hi, th));
     for i in 0..=SAMPLES {
         // A piece end is a profile boundary (a phase of zero length: the tail of a profile
         // whose first arc has just been passed, the 1 kHz re-plan case). Its residual is the
@@ -238,6 +266,7 @@ pub fn find_roots(
         let b = if i < SAMPLES { th[i + 1] } else { 1.0 };
         touch_search(&mut g, a, b, fi, tol, touch_tol, lo, hi, out);
     }
+    gv[SAMPLES]
 }
 
 /// Golden-section search for the minimum of |g| on [a, b] (g of one sign at the samples);

@@ -216,9 +216,19 @@ pub fn feasible(d: &Dof) -> Feasible {
         }
     }
     let mut roots = Roots::default();
+    // Adjacent pieces share an end: its value is evaluated once.
+    let mut f_end = None;
     for k in 0..br.len() - 1 {
         if br[k + 1] > br[k] {
-            find_roots(&mut f, br[k], br[k + 1], tol, touch, &mut roots);
+            f_end = Some(find_roots(
+                &mut f,
+                br[k],
+                br[k + 1],
+                tol,
+                touch,
+                &mut roots,
+                f_end,
+            ));
         }
     }
     roots.push(Param::at(-vmax));
@@ -307,7 +317,7 @@ pub fn feasible(d: &Dof) -> Feasible {
                 None => f64::NAN,
             };
             let mut r = Roots::default();
-            find_roots(&mut fd, lo, hi, tol, touch_direct, &mut r);
+            find_roots(&mut fd, lo, hi, tol, touch_direct, &mut r, None);
             for &x in r.as_slice() {
                 let dir = Direct {
                     sigma,
