@@ -6,7 +6,8 @@
 //!    path can be shorter.
 //! 3. First solution, by the algorithm chosen:
 //!    - `ConnectStar`/`Connect`: balanced RRT-Connect (the smaller tree grows next). Each
-//!      extension *walks* from the tree node towards the target in steps of `range`: in a
+//!      extension *walks* from the tree node towards the target in steps of
+//!      `CONNECT_RANGE × range`: in a
 //!      sampled space each step is checked end state first, then its interior in bisection
 //!      order, and refused whole at its first invalid state; in a certifying space the walk
 //!      advances by free radii (`walk_certified`) and keeps what is certified. Nodes are
@@ -487,11 +488,12 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         let every = ((self.connect_range / h).floor() as usize).max(1);
         // States 1..=m are the interior walk states, state m + 1 is the target. They are
         // checked in steps of `every` states (one node spacing), as OMPL's RRT-Connect grows
-        // by `range` steps: a step's last state first, then its interior in bisection order,
-        // and a step with an invalid state is refused whole. Measured on the fixture suite
-        // (several_spheres, 105 runs), this needs 605 checks to the first solution (median)
-        // where a walk that checks in order and keeps the valid prefix needed 880: most
-        // refused steps are refused by their end, or by their mid-point, for one or two checks.
+        // by steps of its range: a step's last state first, then its interior in bisection
+        // order, and a step with an invalid state is refused whole. Most refused steps are
+        // refused by their end or their mid-point, for one or two checks. Measured on
+        // several_spheres (checks to the first solution, before balancing and the 1.25
+        // step): median 605 over 105 runs, where a walk that checked in order and kept the
+        // valid prefix had per-problem medians of 230 / 1039 / 1897 / 1534 / 686.
         // The start state is a tree node, valid and counted when it was added.
         let mut last = from;
         let mut p = vec![0.0; a.len()];

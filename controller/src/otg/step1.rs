@@ -127,9 +127,9 @@ pub fn touch_tol(d: &Dof) -> f64 {
     1e-10 * d.pd.abs() + 4e-13 * (1.0 + d.start.p.abs())
 }
 
-/// Time tolerance of an extremal profile through a cusp of the cruise family (a profile
-/// tail: the middle phase passed, or a coast at the acceleration limit straight into the
-/// arrival arc), in seconds.
+/// Time tolerance of a profile tail, in seconds: what remains of a profile once its middle
+/// phase has passed (a root of the cruise family at a cusp, such as a coast at the
+/// acceleration limit straight into the arrival arc; a direct-branch root; the single arc).
 ///
 /// A state sampled from a long trajectory carries the rounding of every earlier cycle: the
 /// velocity's rounding times the remaining time, summed over the cycles, measured at 6.6e-11
