@@ -195,6 +195,8 @@ impl Transport {
                 Ok(f) => return Ok(f),
                 Err(e) => {
                     last = format!("{e:?}");
+                    // Rare, and the place a slow start-up after a crash waits: say so.
+                    tracing::warn!(service, attempt, error = %last, "service open failed; cleaning dead nodes and retrying");
                     if attempt < OPEN_ATTEMPTS {
                         // A crashed peer may have left the service half-removed: clean up
                         // and try again (iceoryx2 notes, P3 and P4).
