@@ -25,7 +25,7 @@
 
 use super::family::Dof;
 use super::profile::{Profile, Pva};
-use super::roots::{Param, Roots, find_roots};
+use super::roots::{Param, Roots, find_roots_piecewise};
 use super::step1::{pos_tol, touch_tol};
 
 /// A member of the family: direction, branch and reversal acceleration (mirrored frame).
@@ -204,21 +204,7 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                 )
             };
             let mut roots = Roots::default();
-            // Adjacent pieces share an end: its value is evaluated once.
-            let mut f_end = None;
-            for k in 0..br.len() - 1 {
-                if br[k + 1] > br[k] {
-                    f_end = Some(find_roots(
-                        &mut f,
-                        br[k],
-                        br[k + 1],
-                        tol,
-                        touch,
-                        &mut roots,
-                        f_end,
-                    ));
-                }
-            }
+            find_roots_piecewise(&mut f, br, tol, touch, &mut roots);
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,

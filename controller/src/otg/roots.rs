@@ -269,6 +269,23 @@ pub fn find_roots(
     gv[SAMPLES]
 }
 
+/// [`find_roots`] on every piece between consecutive breakpoints `br` (sorted ascending;
+/// empty pieces are skipped). Adjacent pieces share an end, so its value is evaluated once.
+pub fn find_roots_piecewise(
+    f: &mut impl FnMut(Param) -> f64,
+    br: &[f64],
+    tol: f64,
+    touch_tol: f64,
+    out: &mut Roots,
+) {
+    let mut f_end = None;
+    for w in br.windows(2) {
+        if w[1] > w[0] {
+            f_end = Some(find_roots(f, w[0], w[1], tol, touch_tol, out, f_end));
+        }
+    }
+}
+
 /// Golden-section search for the minimum of |g| on [a, b] (g of one sign at the samples);
 /// records a double root if the minimum touches zero, or both roots if it crosses.
 #[allow(clippy::too_many_arguments)]

@@ -16,7 +16,7 @@
 //! duration of an extremal profile (t3 = 0 or |v3| = vmax), as in Ruckig's step 1.
 
 use super::family::{Direct, Dof};
-use super::roots::{Param, Roots, find_roots};
+use super::roots::{Param, Roots, find_roots, find_roots_piecewise};
 
 /// Capacity of one joint's component list.
 pub const MAX_COMPONENTS: usize = 16;
@@ -216,21 +216,7 @@ pub fn feasible(d: &Dof) -> Feasible {
         }
     }
     let mut roots = Roots::default();
-    // Adjacent pieces share an end: its value is evaluated once.
-    let mut f_end = None;
-    for k in 0..br.len() - 1 {
-        if br[k + 1] > br[k] {
-            f_end = Some(find_roots(
-                &mut f,
-                br[k],
-                br[k + 1],
-                tol,
-                touch,
-                &mut roots,
-                f_end,
-            ));
-        }
-    }
+    find_roots_piecewise(&mut f, &br, tol, touch, &mut roots);
     roots.push(Param::at(-vmax));
     roots.push(Param::at(vmax));
     roots.push(Param::at(0.0));
