@@ -134,7 +134,16 @@ fn a_restarted_controller_refuses_the_stale_path_and_the_planner_recovers() {
     let events = t.subscriber::<Event>(256).unwrap();
     let mut c = Daemon::spawn("controller", &instance, &[], None).unwrap();
     wait_for_heartbeat(&t, Role::Controller, Duration::from_secs(20)).unwrap();
-    let s2 = pc.state(Duration::from_secs(5)).unwrap();
+    // The client's ring may still end with the killed run's last state: wait for the new
+    // run's (its heartbeat can come a moment before its first state reaches the client).
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let s2 = loop {
+        let s2 = pc.state(Duration::from_secs(5)).unwrap();
+        if s2.header.run_id != s.header.run_id || Instant::now() > deadline {
+            break s2;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
     assert_ne!(s2.header.run_id, s.header.run_id, "a new controller run");
     assert_eq!(
         s2.arms[1].setpoint_p, s.arms[1].setpoint_p,
