@@ -349,3 +349,30 @@ fn online_update_recalculates_only_on_change() {
     let _ = otg.update(&inp, &mut out).unwrap();
     assert!(out.new_calculation);
 }
+
+#[test]
+fn a_state_on_its_final_arc_with_a_stop_velocity_of_rounding_size_follows_the_arc() {
+    // From the property test above (seed 7, case 1716 at 81 %): the stop velocity of this
+    // state is 1.4e-17 instead of 0. Sampling the piece between 0 and it once gave 16 roots of
+    // rounding noise, which filled the component list and dropped the arc itself: the
+    // re-plan took 2e-9 s longer than the remaining time.
+    let mut inp = Input {
+        dofs: 1,
+        ..Input::default()
+    };
+    inp.current.position[0] = 2.534891053812237;
+    inp.current.velocity[0] = 0.11163079585919036;
+    inp.current.acceleration[0] = -1.8091884701664314;
+    inp.target.position[0] = 2.5394829596269695;
+    inp.limits.max_velocity[0] = 0.3771290114362882;
+    inp.limits.max_acceleration[0] = 36.51198694774701;
+    inp.limits.max_jerk[0] = 14.660662836767186;
+    let mut traj = Trajectory::default();
+    calculate(&inp, &mut traj).unwrap();
+    let arc = 1.8091884701664314 / 14.660662836767186;
+    assert!(
+        (traj.duration() - arc).abs() <= 1e-12,
+        "{} vs the arc's {arc}",
+        traj.duration()
+    );
+}

@@ -165,7 +165,20 @@ pub fn final_error(traj: &Trajectory, inp: &Input) -> Pva3 {
     e
 }
 
-/// The sampled limit ratios at t = 0, dt, ..., duration (see fixtures/README.md).
+/// |x1 − x0| / h with the rounding of the two samples taken off the difference.
+///
+/// Each sample carries a few ulps of rounding (the cubic evaluated on different segments),
+/// and the last interval of a sampling (duration − k·dt) can be microseconds long, where
+/// those ulps divided by h read as a limit excess of 1e-9 (measured: 1.4e-9 on fixture case
+/// 1568, h = 1.7 µs). Eight ulps of the larger magnitude per sample are far below any real
+/// excess at h = dt (2e-11 relative at the fixtures' limits).
+fn quotient(x1: f64, x0: f64, h: f64) -> f64 {
+    let rounding = 8.0 * f64::EPSILON * (x1.abs() + x0.abs());
+    ((x1 - x0).abs() - rounding).max(0.0) / h
+}
+
+/// The sampled limit ratios at t = 0, dt, ..., duration (see fixtures/README.md), with the
+/// finite-difference quotients' rounding taken off (see [`quotient`]).
 pub fn sampled_max(traj: &Trajectory, inp: &Input, dt: f64) -> Vaj {
     let mut m = Vaj::default();
     let l = &inp.limits;
@@ -193,11 +206,11 @@ pub fn sampled_max(traj: &Trajectory, inp: &Input, dt: f64) -> Vaj {
         check_state(&cur, &mut m);
         for k in 0..n {
             m.v =
-                m.v.max(((cur.position[k] - prev.position[k]) / h).abs() / l.max_velocity[k]);
+                m.v.max(quotient(cur.position[k], prev.position[k], h) / l.max_velocity[k]);
             m.a =
-                m.a.max(((cur.velocity[k] - prev.velocity[k]) / h).abs() / l.max_acceleration[k]);
+                m.a.max(quotient(cur.velocity[k], prev.velocity[k], h) / l.max_acceleration[k]);
             m.j =
-                m.j.max(((cur.acceleration[k] - prev.acceleration[k]) / h).abs() / l.max_jerk[k]);
+                m.j.max(quotient(cur.acceleration[k], prev.acceleration[k], h) / l.max_jerk[k]);
         }
         prev = cur;
         t_prev = t;

@@ -204,7 +204,16 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                 )
             };
             let mut roots = Roots::default();
-            find_roots_piecewise(&mut f, br, tol, touch, &mut roots);
+            // No monotone part is known: every piece is sampled.
+            find_roots_piecewise(
+                &mut f,
+                br,
+                (f64::NEG_INFINITY, f64::INFINITY),
+                0.0,
+                tol,
+                touch,
+                &mut roots,
+            );
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,

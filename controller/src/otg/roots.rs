@@ -2,7 +2,7 @@
 //!
 //! The distance of a profile family, as a function of its velocity parameter, is smooth
 //! between known breakpoints but has square-root cusps at them (a phase length grows like
-//! √(v − s)). Sampling in θ with x = lo + (hi − lo)(1 − cos πθ)/2 turns those ends into
+//! √(v − s)). Sampling in θ with x = lo + (hi − lo)·θ²(3 − 2θ) turns those ends into
 //! smooth, sample-able behaviour; sign changes are refined with the Illinois method, and
 //! sampled local extrema of |f| are searched for touching (double) roots, which is exactly
 //! where targets on the edge of the feasible set put them.
@@ -80,7 +80,10 @@ impl Roots {
     }
 }
 
-/// The cosine map of θ in [0, 1] onto [lo, hi], as an offset from the nearer end.
+/// The smoothstep map x = lo + (hi − lo)·θ²(3 − 2θ) of θ in [0, 1] onto [lo, hi], as an
+/// offset from the nearer end. Its slope vanishes at both ends, so a square-root cusp there
+/// becomes linear in θ; a polynomial costs far less than the cosine map it replaced (11 %
+/// of a calculation).
 #[inline]
 pub fn map(lo: f64, hi: f64, th: f64) -> Param {
     let w = hi - lo;
@@ -91,21 +94,28 @@ pub fn map(lo: f64, hi: f64, th: f64) -> Param {
     } else if th < 0.5 {
         Param {
             base: lo,
-            off: w * 0.5 * (1.0 - (std::f64::consts::PI * th).cos()),
+            off: w * smoothstep(th),
         }
     } else {
         Param {
             base: hi,
-            off: -w * 0.5 * (1.0 + (std::f64::consts::PI * th).cos()),
+            off: -w * smoothstep(1.0 - th),
         }
     }
+}
+
+/// θ²(3 − 2θ).
+#[inline]
+fn smoothstep(th: f64) -> f64 {
+    th * th * (3.0 - 2.0 * th)
 }
 
 /// [`map`] at the sample θ = i / [`SAMPLES`], from a table (no cosine).
 #[inline]
 fn sample(lo: f64, hi: f64, i: usize) -> Param {
-    // 0.5 (1 − cos(π i / 6)) for i = 1, 2, and its mirror from hi for i = 3, 4, 5.
-    const NEAR: [f64; 4] = [0.0, 0.066_987_298_107_780_65, 0.25, 0.5];
+    // smoothstep(i / 6) for i = 1, 2, 3 (8/108, 7/27, 1/2), and its mirror from hi for
+    // i = 3, 4, 5: exactly what `map` computes at these θ.
+    const NEAR: [f64; 4] = [0.0, 8.0 / 108.0, 7.0 / 27.0, 0.5];
     let w = hi - lo;
     match i {
         0 => Param::at(lo),
@@ -262,87 +272,182 @@ pub fn find_roots(
             // above) counts.
             continue;
         }
-        let a = if i > 0 { th[i - 1] } else { 0.0 };
-        let b = if i < SAMPLES { th[i + 1] } else { 1.0 };
-        touch_search(&mut g, a, b, fi, tol, touch_tol, lo, hi, out);
+        touch_search(
+            &mut g,
+            (th[i - 1], gv[i - 1]),
+            (th[i], fi),
+            (th[i + 1], gv[i + 1]),
+            tol,
+            touch_tol,
+            lo,
+            hi,
+            out,
+        );
     }
     gv[SAMPLES]
 }
 
 /// [`find_roots`] on every piece between consecutive breakpoints `br` (sorted ascending;
 /// empty pieces are skipped). Adjacent pieces share an end, so its value is evaluated once.
+///
+/// f is known to be strictly monotone outside `(mono_lo, mono_hi)` (both breakpoints): a
+/// piece there has at most one root, found from its end values alone, with no interior
+/// samples and no search for touching roots.
+///
+/// A piece no wider than `min_width` is a rounding artifact (two breakpoints that are one
+/// value in exact arithmetic, such as a stop velocity of 1e-17 beside 0): only its ends and
+/// at most one sign change count. Sampled, its interior gives a flood of roots of rounding
+/// noise (measured: 16 on a state on its final arc, which crowded out the arc itself).
+#[allow(clippy::too_many_arguments)]
 pub fn find_roots_piecewise(
     f: &mut impl FnMut(Param) -> f64,
     br: &[f64],
+    (mono_lo, mono_hi): (f64, f64),
+    min_width: f64,
     tol: f64,
     touch_tol: f64,
     out: &mut Roots,
 ) {
     let mut f_end = None;
     for w in br.windows(2) {
-        if w[1] > w[0] {
-            f_end = Some(find_roots(f, w[0], w[1], tol, touch_tol, out, f_end));
+        let (lo, hi) = (w[0], w[1]);
+        if hi <= lo {
+            continue;
+        }
+        if hi - lo <= min_width || hi <= mono_lo || lo >= mono_hi {
+            f_end = Some(monotone_root(f, lo, hi, tol, touch_tol, out, f_end));
+        } else {
+            f_end = Some(find_roots(f, lo, hi, tol, touch_tol, out, f_end));
         }
     }
 }
 
-/// Golden-section search for the minimum of |g| on [a, b] (g of one sign at the samples);
-/// records a double root if the minimum touches zero, or both roots if it crosses.
+/// [`find_roots`] for a piece on which f is strictly monotone: the ends within the touch
+/// tolerance, or the one sign change refined. Returns f(hi).
+fn monotone_root(
+    f: &mut impl FnMut(Param) -> f64,
+    lo: f64,
+    hi: f64,
+    tol: f64,
+    touch_tol: f64,
+    out: &mut Roots,
+    f_lo: Option<f64>,
+) -> f64 {
+    let fa = f_lo.unwrap_or_else(|| f(Param::at(lo)));
+    let fb = f(Param::at(hi));
+    if fa.abs() <= touch_tol {
+        out.push(Param::at(lo));
+    }
+    if fb.abs() <= touch_tol {
+        out.push(Param::at(hi));
+    }
+    if fa.abs() > tol && fb.abs() > tol && !fa.is_nan() && !fb.is_nan() && (fa > 0.0) != (fb > 0.0)
+    {
+        let mut g = |th: f64| f(map(lo, hi, th));
+        let r = illinois(&mut g, 0.0, fa, 1.0, fb, tol);
+        out.push(map(lo, hi, r));
+    }
+    fb
+}
+
+/// Brent's minimization (golden-section steps, parabolic steps where they behave) of
+/// s·g on the sample bracket [a, b] around the sampled local minimum x0 of |g|, s the
+/// samples' sign. Records a double root where the minimum touches zero within `touch_tol`,
+/// or both simple roots where g crosses. The bracket ends' values are the samples', so
+/// nothing is evaluated twice. The search runs to the minimum even once |g| is within the
+/// touch tolerance: the root's profile is a duration of its own, which must be the
+/// extremum's.
 #[allow(clippy::too_many_arguments)]
 fn touch_search(
     g: &mut impl FnMut(f64) -> f64,
-    a: f64,
-    b: f64,
-    sign_ref: f64,
+    (a, ga): (f64, f64),
+    (x0, g0): (f64, f64),
+    (b, gb): (f64, f64),
     tol: f64,
     touch_tol: f64,
     lo: f64,
     hi: f64,
     out: &mut Roots,
 ) {
-    const R: f64 = 0.618_033_988_749_894_9;
-    let (mut ga, mut gb) = (g(a), g(b));
-    let (mut a, mut b) = (a, b);
-    let mut c = b - R * (b - a);
-    let mut d = a + R * (b - a);
-    let mut gc = g(c);
-    let mut gd = g(d);
-    for _ in 0..40 {
-        for (x, gx) in [(c, gc), (d, gd)] {
-            if (gx > 0.0) != (sign_ref > 0.0) && gx != 0.0 {
-                // Crossed: two simple roots around x.
-                let r1 = illinois(g, a, ga, x, gx, tol);
-                let r2 = illinois(g, x, gx, b, gb, tol);
-                out.push(map(lo, hi, r1));
-                out.push(map(lo, hi, r2));
-                return;
-            }
-        }
-        if gc.abs() < gd.abs() {
-            b = d;
-            gb = gd;
-            d = c;
-            gd = gc;
-            c = b - R * (b - a);
-            gc = g(c);
-        } else {
-            a = c;
-            ga = gc;
-            c = d;
-            gc = gd;
-            d = a + R * (b - a);
-            gd = g(d);
-        }
-        if (b - a).abs() < 1e-14 {
+    // The step of a golden section, (3 − √5)/2.
+    const GOLD: f64 = 0.381_966_011_250_105_1;
+    // Absolute tolerance in θ: the minimum's value is then exact to far below the touch
+    // tolerance (f − f_min grows with the square of the distance to the minimum).
+    const XTOL: f64 = 1e-9;
+    let sgn = if g0 > 0.0 { 1.0 } else { -1.0 };
+    let (mut lo_t, mut hi_t) = (a, b);
+    let (mut x, mut w, mut v) = (x0, x0, x0);
+    let (mut fx, mut fw, mut fv) = (sgn * g0, sgn * g0, sgn * g0);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..100 {
+        let m = 0.5 * (lo_t + hi_t);
+        if (x - m).abs() <= 2.0 * XTOL - 0.5 * (hi_t - lo_t) {
             break;
         }
+        let mut parabolic = false;
+        if e.abs() > XTOL {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            } else {
+                q = -q;
+            }
+            if p.abs() < (0.5 * q * e).abs() && p > q * (lo_t - x) && p < q * (hi_t - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - lo_t < 2.0 * XTOL || hi_t - u < 2.0 * XTOL {
+                    d = if m >= x { XTOL } else { -XTOL };
+                }
+                parabolic = true;
+            }
+        }
+        if !parabolic {
+            e = if x >= m { lo_t - x } else { hi_t - x };
+            d = GOLD * e;
+        }
+        let u = if d.abs() >= XTOL {
+            x + d
+        } else if d >= 0.0 {
+            x + XTOL
+        } else {
+            x - XTOL
+        };
+        let gu = g(u);
+        if gu.is_nan() {
+            break;
+        }
+        let fu = sgn * gu;
+        if fu < 0.0 {
+            // Crossed: two simple roots, bracketed by the samples' ends.
+            out.push(map(lo, hi, illinois(g, a, ga, u, gu, tol)));
+            out.push(map(lo, hi, illinois(g, u, gu, b, gb, tol)));
+            return;
+        }
+        if fu <= fx {
+            if u >= x {
+                lo_t = x;
+            } else {
+                hi_t = x;
+            }
+            (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+        } else {
+            if u < x {
+                lo_t = u;
+            } else {
+                hi_t = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv, w, fw) = (w, fw, u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
+        }
     }
-    let (x, gx) = if gc.abs() < gd.abs() {
-        (c, gc)
-    } else {
-        (d, gd)
-    };
-    if gx.abs() <= touch_tol {
+    if fx <= touch_tol {
         out.push(map(lo, hi, x));
     }
 }

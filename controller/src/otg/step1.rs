@@ -16,7 +16,7 @@
 //! duration of an extremal profile (t3 = 0 or |v3| = vmax), as in Ruckig's step 1.
 
 use super::family::{Direct, Dof};
-use super::roots::{Param, Roots, find_roots, find_roots_piecewise};
+use super::roots::{MAX_ROOTS, Param, Roots, find_roots, find_roots_piecewise};
 
 /// Capacity of one joint's component list.
 pub const MAX_COMPONENTS: usize = 16;
@@ -79,14 +79,29 @@ impl Feasible {
         }
     }
 
-    /// Adds a component.
+    /// Adds a component. When the list is full, the component that starts latest makes room
+    /// for an earlier one: the minimum duration is never the one lost.
     pub fn push(&mut self, c: Component) {
-        if self.n < MAX_COMPONENTS && c.t_lo.is_finite() {
+        if !c.t_lo.is_finite() {
+            return;
+        }
+        if self.n < MAX_COMPONENTS {
             self.comps[self.n] = c;
             self.n += 1;
-            if c.t_lo < self.t_min {
-                self.t_min = c.t_lo;
+        } else {
+            let mut latest = 0;
+            for (i, o) in self.comps.iter().enumerate() {
+                if o.t_lo > self.comps[latest].t_lo {
+                    latest = i;
+                }
             }
+            if c.t_lo >= self.comps[latest].t_lo {
+                return;
+            }
+            self.comps[latest] = c;
+        }
+        if c.t_lo < self.t_min {
+            self.t_min = c.t_lo;
         }
     }
 
@@ -216,7 +231,11 @@ pub fn feasible(d: &Dof) -> Feasible {
         }
     }
     let mut roots = Roots::default();
-    find_roots_piecewise(&mut f, &br, tol, touch, &mut roots);
+    // Beyond every cusp and 0, f is strictly monotone: both transfers then run in the
+    // direction of the cruise, so each one's velocity curve rises pointwise with v3 and its
+    // duration grows, while it adds distance of the cruise's sign.
+    let mono = (d.s0.min(d.s1).min(0.0), d.s0.max(d.s1).max(0.0));
+    find_roots_piecewise(&mut f, &br, mono, 1e-15 * vmax, tol, touch, &mut roots);
     roots.push(Param::at(-vmax));
     roots.push(Param::at(vmax));
     roots.push(Param::at(0.0));
@@ -229,16 +248,22 @@ pub fn feasible(d: &Dof) -> Feasible {
     }
     roots.sort();
 
-    let g = |v: Param| {
-        let (p, t) = d.cruise(v);
-        if v.x() == 0.0 {
-            return f64::INFINITY;
-        }
-        let t3 = (d.pd - p) / v.x();
-        t + if t3 > 0.0 { t3 } else { 0.0 }
-    };
+    // Each root's extremal profile (t3 = 0), evaluated once: its distance residual and its
+    // duration G (infinite at v3 = 0, where the cruise never ends).
     let xs = roots.as_slice();
-    for w in xs.windows(2) {
+    let mut res = [0.0; MAX_ROOTS];
+    let mut dur = [0.0; MAX_ROOTS];
+    for (i, &r) in xs.iter().enumerate() {
+        let (p, t) = d.cruise(r);
+        res[i] = d.pd - p;
+        dur[i] = if r.x() == 0.0 {
+            f64::INFINITY
+        } else {
+            let t3 = res[i] / r.x();
+            t + if t3 > 0.0 { t3 } else { 0.0 }
+        };
+    }
+    for (i, w) in xs.windows(2).enumerate() {
         let (l, h) = (w[0], w[1]);
         let (lx, hx) = (l.x(), h.x());
         if hx <= lx || (lx < 0.0 && hx > 0.0) {
@@ -248,14 +273,14 @@ pub fn feasible(d: &Dof) -> Feasible {
         let fm = f(Param::at(mid));
         if mid > 0.0 && fm >= 0.0 {
             out.push(Component {
-                t_lo: g(h),
-                t_hi: g(l),
+                t_lo: dur[i + 1],
+                t_hi: dur[i],
                 kind: Kind::Cruise { v_lo: l, v_hi: h },
             });
         } else if mid < 0.0 && fm <= 0.0 {
             out.push(Component {
-                t_lo: g(l),
-                t_hi: g(h),
+                t_lo: dur[i],
+                t_hi: dur[i + 1],
                 kind: Kind::Cruise { v_lo: l, v_hi: h },
             });
         }
@@ -263,12 +288,11 @@ pub fn feasible(d: &Dof) -> Feasible {
     // Every root is an extremal profile (t3 = 0) even where both neighbours have t3 < 0
     // (f touching zero from the wrong side): an isolated duration. This is the remaining
     // tail of a profile whose middle phase has passed, the common re-plan case.
-    for &r in xs {
-        if r.x() != 0.0 && (d.pd - d.cruise(r).0).abs() <= cusp_tol(d, r.x()) {
-            let t = g(r);
+    for (i, &r) in xs.iter().enumerate() {
+        if r.x() != 0.0 && res[i].abs() <= cusp_tol(d, r.x()) {
             out.push(Component {
-                t_lo: t,
-                t_hi: t,
+                t_lo: dur[i],
+                t_hi: dur[i],
                 kind: Kind::Cruise { v_lo: r, v_hi: r },
             });
         }
