@@ -10,7 +10,7 @@
 
 use super::family::Dof;
 use super::profile::Profile;
-use super::roots::{Param, illinois, map};
+use super::roots::{Param, bracketed_root, map};
 use super::step1::{Component, Kind, pos_tol};
 
 /// Appends to `prof` the profile of component `c` with duration `t` (relative to the start
@@ -46,7 +46,7 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                     v_hi
                 } else {
                     let tol = pos_tol(d);
-                    map(lo, hi, illinois(&mut h, 0.0, ha, 1.0, hb, tol))
+                    map(lo, hi, bracketed_root(&mut h, 0.0, ha, 1.0, hb, tol))
                 }
             };
             // A duration past an isolated component (accepted within the synchronization's
