@@ -165,16 +165,18 @@ pub fn final_error(traj: &Trajectory, inp: &Input) -> Pva3 {
     e
 }
 
-/// |x1 − x0| / h with the rounding of the two samples taken off the difference.
+/// |x1 − x0| / h with the rounding of the samples taken off: of the two values, and of the
+/// interval, whose ends at time t are only known to an ulp of t.
 ///
-/// Each sample carries a few ulps of rounding (the cubic evaluated on different segments),
-/// and the last interval of a sampling (duration − k·dt) can be microseconds long, where
-/// those ulps divided by h read as a limit excess of 1e-9 (measured: 1.4e-9 on fixture case
-/// 1568, h = 1.7 µs). Eight ulps of the larger magnitude per sample are far below any real
-/// excess at h = dt (2e-11 relative at the fixtures' limits).
-fn quotient(x1: f64, x0: f64, h: f64) -> f64 {
+/// The last interval of a sampling (duration − k·dt) can be microseconds long. There a few
+/// ulps of each value (the cubic evaluated on different segments), or an ulp of t times the
+/// jerk (2.5e-10 of acceleration at t = 493 s and 4460 rad/s³), divided by h read as a
+/// limit excess of 1e-9 (measured: 1.4e-9 on fixture case 1568 with h = 1.7 µs, 1.2e-9 on
+/// case 1517 with h = 5.4 µs). At h = dt both allowances are far below any real excess (the
+/// values' 2e-11 relative at the fixtures' limits; the interval's 4ε·t/dt, 4e-10 at 500 s).
+fn quotient(x1: f64, x0: f64, h: f64, t: f64) -> f64 {
     let rounding = 8.0 * f64::EPSILON * (x1.abs() + x0.abs());
-    ((x1 - x0).abs() - rounding).max(0.0) / h
+    ((x1 - x0).abs() - rounding).max(0.0) / (h + 4.0 * f64::EPSILON * t)
 }
 
 /// The sampled limit ratios at t = 0, dt, ..., duration (see fixtures/README.md), with the
@@ -206,11 +208,11 @@ pub fn sampled_max(traj: &Trajectory, inp: &Input, dt: f64) -> Vaj {
         check_state(&cur, &mut m);
         for k in 0..n {
             m.v =
-                m.v.max(quotient(cur.position[k], prev.position[k], h) / l.max_velocity[k]);
+                m.v.max(quotient(cur.position[k], prev.position[k], h, t) / l.max_velocity[k]);
             m.a =
-                m.a.max(quotient(cur.velocity[k], prev.velocity[k], h) / l.max_acceleration[k]);
+                m.a.max(quotient(cur.velocity[k], prev.velocity[k], h, t) / l.max_acceleration[k]);
             m.j =
-                m.j.max(quotient(cur.acceleration[k], prev.acceleration[k], h) / l.max_jerk[k]);
+                m.j.max(quotient(cur.acceleration[k], prev.acceleration[k], h, t) / l.max_jerk[k]);
         }
         prev = cur;
         t_prev = t;

@@ -17,7 +17,7 @@
 
 use super::profile::{Profile, Pva};
 use super::roots::Param;
-use super::transfer::{Transfer, stop_velocity, transfer_du};
+use super::transfer::{Transfer, TransferLimits, stop_velocity, transfer_du};
 
 /// One joint's problem, after the brake pre-phase.
 #[derive(Clone, Copy, Debug)]
@@ -38,6 +38,8 @@ pub struct Dof {
     pub s0: f64,
     /// Stop velocity of the target in reversed time (the velocity its arrival arc leaves a = 0).
     pub s1: f64,
+    /// jmax and amax with their reciprocals, for the transfers.
+    pub lim: TransferLimits,
 }
 
 /// A direct-branch profile: direction, branch and parameter.
@@ -71,6 +73,7 @@ impl Dof {
             jmax,
             s0,
             s1,
+            lim: TransferLimits::new(jmax, amax),
         }
     }
 
@@ -78,14 +81,14 @@ impl Dof {
     #[inline]
     pub fn dep(&self, v3: Param) -> Transfer {
         let du = (v3.base - self.s0) + v3.off;
-        transfer_du(self.start.v, self.start.a, du, self.jmax, self.amax)
+        transfer_du(self.start.v, self.start.a, du, &self.lim)
     }
 
     /// Arrival transfer from (v3, 0), computed in reversed time.
     #[inline]
     pub fn arr(&self, v3: Param) -> Transfer {
         let du = (v3.base - self.s1) + v3.off;
-        transfer_du(self.target.v, -self.target.a, du, self.jmax, self.amax)
+        transfer_du(self.target.v, -self.target.a, du, &self.lim)
     }
 
     /// Distance and duration of the cruise-family profile with t3 = 0.

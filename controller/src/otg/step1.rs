@@ -270,7 +270,15 @@ pub fn feasible(d: &Dof) -> Feasible {
             continue;
         }
         let mid = 0.5 * (lx + hx);
-        let fm = f(Param::at(mid));
+        // f keeps one sign between consecutive roots, so an end that is no root (a range
+        // end such as ±vmax or 0) gives it; only a window between two roots is evaluated.
+        let fm = if res[i].abs() > touch {
+            res[i]
+        } else if res[i + 1].abs() > touch {
+            res[i + 1]
+        } else {
+            f(Param::at(mid))
+        };
         if mid > 0.0 && fm >= 0.0 {
             out.push(Component {
                 t_lo: dur[i + 1],

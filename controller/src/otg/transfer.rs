@@ -31,39 +31,68 @@ pub fn stop_velocity(v: f64, a: f64, jmax: f64) -> f64 {
     v + a * a.abs() / (2.0 * jmax)
 }
 
+/// The limits of a transfer with the reciprocals it needs, computed once per joint: a
+/// transfer is evaluated dozens of times per calculation, and divisions dominated it.
+#[derive(Clone, Copy, Debug)]
+pub struct TransferLimits {
+    /// Jerk limit J.
+    pub j: f64,
+    /// Acceleration limit A.
+    pub a: f64,
+    /// 1 / J.
+    inv_j: f64,
+    /// A².
+    a_sq: f64,
+    /// 1 / (J·A).
+    inv_ja: f64,
+}
+
+impl TransferLimits {
+    /// The limits J and A.
+    #[inline]
+    pub fn new(jmax: f64, amax: f64) -> TransferLimits {
+        TransferLimits {
+            j: jmax,
+            a: amax,
+            inv_j: 1.0 / jmax,
+            a_sq: amax * amax,
+            inv_ja: 1.0 / (jmax * amax),
+        }
+    }
+}
+
 /// The time-optimal transfer from (v0, a0) to (vt, 0). Requires |a0| <= amax (up to
 /// rounding, which is clamped).
 #[inline]
 pub fn transfer(v0: f64, a0: f64, vt: f64, jmax: f64, amax: f64) -> Transfer {
-    transfer_du(v0, a0, vt - stop_velocity(v0, a0, jmax), jmax, amax)
+    let lim = TransferLimits::new(jmax, amax);
+    transfer_du(v0, a0, vt - stop_velocity(v0, a0, jmax), &lim)
 }
 
 /// The transfer with the target given as its offset `du = vt − s` from the stop velocity
 /// (exact for targets a rounding error away from the cusp at s).
 #[inline]
-pub fn transfer_du(v0: f64, a0: f64, du: f64, jmax: f64, amax: f64) -> Transfer {
+pub fn transfer_du(v0: f64, a0: f64, du: f64, lim: &TransferLimits) -> Transfer {
     let sigma = if du >= 0.0 { 1.0 } else { -1.0 };
     let u = du.abs();
     let a1 = sigma * a0; // the start acceleration in the mirrored (upward) frame
     let ap0 = if a1 > 0.0 { a1 } else { 0.0 };
-    let ap2 = jmax * u + ap0 * ap0;
-    let (ta, tc, tb, ap) = if ap2 <= amax * amax {
+    let ap2 = lim.j * u + ap0 * ap0;
+    let (ta, tc, tb) = if ap2 <= lim.a_sq {
         let ap = ap2.sqrt();
-        (((ap - a1) / jmax).max(0.0), 0.0, ap / jmax, ap)
+        (((ap - a1) * lim.inv_j).max(0.0), 0.0, ap * lim.inv_j)
     } else {
         (
-            ((amax - a1) / jmax).max(0.0),
-            ((ap2 - amax * amax) / (jmax * amax)).max(0.0),
-            amax / jmax,
-            amax,
+            ((lim.a - a1) * lim.inv_j).max(0.0),
+            ((ap2 - lim.a_sq) * lim.inv_ja).max(0.0),
+            lim.a * lim.inv_j,
         )
     };
-    let _ = ap;
-    let j = sigma * jmax;
+    let j = sigma * lim.j;
     // Exact integration of the three phases (distance from 0).
     let (mut p, mut v, mut a) = (0.0, v0, a0);
     for (jj, tt) in [(j, ta), (0.0, tc), (-j, tb)] {
-        p += tt * (v + tt * (0.5 * a + tt * (jj / 6.0)));
+        p += tt * (v + tt * (0.5 * a + tt * (jj * (1.0 / 6.0))));
         v += tt * (a + tt * (0.5 * jj));
         a += jj * tt;
     }
