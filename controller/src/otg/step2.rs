@@ -39,23 +39,7 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                     let (p, tt) = d.cruise(v);
                     p + v.x() * (t - tt) - d.pd
                 };
-                // At the ends H_T = v·(T − G(v)) with G(v) the component's end durations
-                // (t_hi at v_long, t_lo at v_short): no evaluation, unless an end is v3 = 0
-                // (the unbounded component), where G is infinite.
-                let at_end = |v: Param, g: f64, h: &mut dyn FnMut(f64) -> f64, th: f64| {
-                    if v.x() == 0.0 || !g.is_finite() {
-                        h(th)
-                    } else {
-                        v.x() * (t - g)
-                    }
-                };
-                let (g_lo, g_hi) = if positive {
-                    (c.t_hi, c.t_lo)
-                } else {
-                    (c.t_lo, c.t_hi)
-                };
-                let ha = at_end(v_lo, g_lo, &mut h, 0.0);
-                let hb = at_end(v_hi, g_hi, &mut h, 1.0);
+                let (ha, hb) = (h(0.0), h(1.0));
                 if ha >= 0.0 {
                     v_lo
                 } else if hb <= 0.0 {
