@@ -60,7 +60,8 @@ fn replan_loop_single_joint() {
 /// tail (a coast at the acceleration limit into the arrival arc, or the arrival arc itself)
 /// just beyond it, or the tails of joints synchronized to one duration apart (case 432), or
 /// a direct-branch tail out of its root tolerance (case 1831), and the next common duration
-/// was a reversal of 15–421 s.
+/// was a reversal of 15–421 s. Cases 601 and 718 failed (jumps of 98 s and 30 s) when a
+/// component's sign was once taken from a cusp root's residual, which can have either sign.
 #[test]
 fn replan_loop_long_multi_joint_cases() {
     let p = format!(
@@ -68,7 +69,7 @@ fn replan_loop_long_multi_joint_cases() {
         env!("CARGO_MANIFEST_DIR")
     );
     let text = std::fs::read_to_string(&p).unwrap();
-    for id in [48, 98, 191, 247, 432, 1831] {
+    for id in [48, 98, 191, 247, 432, 601, 718, 1831] {
         let c: Case = text
             .lines()
             .map(|l| serde_json::from_str::<Case>(l).unwrap())

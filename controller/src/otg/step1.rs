@@ -270,11 +270,12 @@ pub fn feasible(d: &Dof) -> Feasible {
             continue;
         }
         let mid = 0.5 * (lx + hx);
-        // f keeps one sign between consecutive roots, so an end that is no root (a range
-        // end such as ±vmax or 0) gives it; only a window between two roots is evaluated.
-        let fm = if res[i].abs() > touch {
+        // f keeps one sign between consecutive roots, so an end that is no root of any kind
+        // (a range end such as ±vmax or 0; a cusp root's residual can be as large as
+        // `cusp_tol`, of either sign) gives it; only a window between two roots is evaluated.
+        let fm = if res[i].abs() > cusp_tol(d, lx) {
             res[i]
-        } else if res[i + 1].abs() > touch {
+        } else if res[i + 1].abs() > cusp_tol(d, hx) {
             res[i + 1]
         } else {
             f(Param::at(mid))
