@@ -340,45 +340,74 @@ pub fn find_roots_piecewise(
     touch_tol: f64,
     out: &mut Roots,
 ) {
+    let plain = |lo: f64, hi: f64| hi - lo <= min_width || hi <= mono_lo || lo >= mono_hi;
+    // f at br[i], carried from piece to piece.
     let mut f_end = None;
-    for w in br.windows(2) {
-        let (lo, hi) = (w[0], w[1]);
+    let mut i = 0;
+    while i + 1 < br.len() {
+        let (lo, hi) = (br[i], br[i + 1]);
         if hi <= lo {
-            continue;
-        }
-        if hi - lo <= min_width || hi <= mono_lo || lo >= mono_hi {
-            f_end = Some(monotone_root(f, lo, hi, tol, touch_tol, out, f_end));
+            i += 1;
+        } else if plain(lo, hi) {
+            // The whole run of monotone pieces at once: its ends decide whether it holds a
+            // root at all, and only then are its inner breakpoints evaluated.
+            let mut k = i + 1;
+            while k + 1 < br.len() && (br[k + 1] <= br[k] || plain(br[k], br[k + 1])) {
+                k += 1;
+            }
+            f_end = Some(monotone_run(f, &br[i..=k], tol, touch_tol, out, f_end));
+            i = k;
         } else {
             f_end = Some(find_roots(f, lo, hi, tol, touch_tol, out, f_end));
+            i += 1;
         }
     }
 }
 
-/// [`find_roots`] for a piece on which f is strictly monotone: the ends within the touch
-/// tolerance, or the one sign change refined. Returns f(hi).
-fn monotone_root(
+/// [`find_roots`] for a run of pieces (breakpoints `pts`) on which f is strictly monotone:
+/// the ends within the touch tolerance, and the one sign change, located among the inner
+/// breakpoints by bisection and refined on its piece. Returns f at the run's end.
+fn monotone_run(
     f: &mut impl FnMut(Param) -> f64,
-    lo: f64,
-    hi: f64,
+    pts: &[f64],
     tol: f64,
     touch_tol: f64,
     out: &mut Roots,
     f_lo: Option<f64>,
 ) -> f64 {
-    let fa = f_lo.unwrap_or_else(|| f(Param::at(lo)));
-    let fb = f(Param::at(hi));
+    let last = pts.len() - 1;
+    let fa = f_lo.unwrap_or_else(|| f(Param::at(pts[0])));
+    let fb = f(Param::at(pts[last]));
     if fa.abs() <= touch_tol {
-        out.push(Param::at(lo));
+        out.push(Param::at(pts[0]));
     }
     if fb.abs() <= touch_tol {
-        out.push(Param::at(hi));
+        out.push(Param::at(pts[last]));
     }
-    if fa.abs() > tol && fb.abs() > tol && !fa.is_nan() && !fb.is_nan() && (fa > 0.0) != (fb > 0.0)
-    {
-        let mut g = |th: f64| f(map(lo, hi, th));
-        let r = bracketed_root(&mut g, 0.0, fa, 1.0, fb, tol);
-        out.push(map(lo, hi, r));
+    let crosses = |x: f64, y: f64| x.abs() > tol && y.abs() > tol && (x > 0.0) != (y > 0.0);
+    if fa.is_nan() || fb.is_nan() || !crosses(fa, fb) {
+        return fb;
     }
+    let (mut lo, mut hi, mut flo, mut fhi) = (0, last, fa, fb);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        let fm = f(Param::at(pts[mid]));
+        if fm.abs() <= touch_tol {
+            out.push(Param::at(pts[mid]));
+        }
+        if fm.is_nan() || fm.abs() <= tol {
+            return fb;
+        }
+        if crosses(flo, fm) {
+            (hi, fhi) = (mid, fm);
+        } else {
+            (lo, flo) = (mid, fm);
+        }
+    }
+    let (a, b) = (pts[lo], pts[hi]);
+    let mut g = |th: f64| f(map(a, b, th));
+    let r = bracketed_root(&mut g, 0.0, flo, 1.0, fhi, tol);
+    out.push(map(a, b, r));
     fb
 }
 

@@ -193,13 +193,42 @@ pub fn single_arc(d: &Dof) -> Option<Component> {
     })
 }
 
+/// The cruise family's (distance, duration) at the breakpoints, each evaluated once: the
+/// range ends, 0 and the cusps are breakpoints of the root search and roots of the
+/// component construction too.
+#[derive(Default)]
+struct Memo {
+    x: [f64; 12],
+    pt: [(f64, f64); 12],
+    n: usize,
+}
+
+impl Memo {
+    /// `d.cruise(v)`, remembered for plain values (no offset from a breakpoint).
+    fn cruise(&mut self, d: &Dof, v: Param) -> (f64, f64) {
+        if v.off != 0.0 {
+            return d.cruise(v);
+        }
+        if let Some(i) = self.x[..self.n].iter().position(|&x| x == v.base) {
+            return self.pt[i];
+        }
+        let pt = d.cruise(v);
+        if self.n < self.x.len() {
+            self.x[self.n] = v.base;
+            self.pt[self.n] = pt;
+            self.n += 1;
+        }
+        pt
+    }
+}
+
 /// Step 1 for one joint.
 pub fn feasible(d: &Dof) -> Feasible {
     let mut out = Feasible::empty();
     let tol = pos_tol(d);
     let touch = touch_tol(d);
     let vmax = d.vmax;
-    let mut f = |v: Param| d.pd - d.cruise(v).0;
+    let mut memo = Memo::default();
 
     // Roots of f on [−vmax, vmax], piecewise between the cusps s0 and s1.
     // Breakpoints: the cusps s0, s1, where each transfer starts to saturate at ±amax (the
@@ -235,13 +264,14 @@ pub fn feasible(d: &Dof) -> Feasible {
     // direction of the cruise, so each one's velocity curve rises pointwise with v3 and its
     // duration grows, while it adds distance of the cruise's sign.
     let mono = (d.s0.min(d.s1).min(0.0), d.s0.max(d.s1).max(0.0));
+    let mut f = |v: Param| d.pd - memo.cruise(d, v).0;
     find_roots_piecewise(&mut f, &br, mono, 1e-15 * vmax, tol, touch, &mut roots);
     roots.push(Param::at(-vmax));
     roots.push(Param::at(vmax));
     roots.push(Param::at(0.0));
     // The cusps themselves, with the time slack of a profile tail (see [`CUSP_TIME_TOL`]).
     for c in [d.s0, d.s1] {
-        let fc = f(Param::at(c));
+        let fc = d.pd - memo.cruise(d, Param::at(c)).0;
         if c != 0.0 && fc.abs() > touch && fc.abs() <= cusp_tol(d, c) {
             roots.push(Param::at(c));
         }
@@ -254,7 +284,7 @@ pub fn feasible(d: &Dof) -> Feasible {
     let mut res = [0.0; MAX_ROOTS];
     let mut dur = [0.0; MAX_ROOTS];
     for (i, &r) in xs.iter().enumerate() {
-        let (p, t) = d.cruise(r);
+        let (p, t) = memo.cruise(d, r);
         res[i] = d.pd - p;
         dur[i] = if r.x() == 0.0 {
             f64::INFINITY
@@ -278,7 +308,7 @@ pub fn feasible(d: &Dof) -> Feasible {
         } else if res[i + 1].abs() > cusp_tol(d, hx) {
             res[i + 1]
         } else {
-            f(Param::at(mid))
+            d.pd - d.cruise(Param::at(mid)).0
         };
         if mid > 0.0 && fm >= 0.0 {
             out.push(Component {
