@@ -89,18 +89,19 @@ pub fn transfer_du(v0: f64, a0: f64, du: f64, lim: &TransferLimits) -> Transfer 
         )
     };
     let j = sigma * lim.j;
-    // Exact integration of the three phases (distance from 0).
-    let (mut p, mut v, mut a) = (0.0, v0, a0);
-    for (jj, tt) in [(j, ta), (0.0, tc), (-j, tb)] {
-        p += tt * (v + tt * (0.5 * a + tt * (jj * (1.0 / 6.0))));
-        v += tt * (a + tt * (0.5 * jj));
-        a += jj * tt;
-    }
+    // The distance in closed form: the start state carried over T, plus each jerk phase's
+    // j·((T − t_start)³ − (T − t_end)³)/6, with the difference of cubes factored so that a
+    // short first phase loses nothing to cancellation. Short dependency chains: this runs
+    // dozens of times per calculation (the phase-by-phase integration was latency-bound).
+    let t = ta + tc + tb;
+    let w = tc + tb;
+    let cubes = ta * (t * t + t * w + w * w) - tb * tb * tb;
+    let dist = t * (v0 + 0.5 * a0 * t) + j * (1.0 / 6.0) * cubes;
     Transfer {
         j,
         t: [ta, tc, tb],
-        dist: p,
-        dur: ta + tc + tb,
+        dist,
+        dur: t,
     }
 }
 
