@@ -336,7 +336,7 @@ pub fn feasible(d: &Dof) -> Feasible {
             });
         }
     }
-    let (p0, t0) = d.cruise(Param::at(0.0));
+    let (p0, t0) = memo.cruise(d, Param::at(0.0));
     if (d.pd - p0).abs() <= touch {
         out.push(Component {
             t_lo: t0,
