@@ -25,7 +25,7 @@
 
 use super::family::Dof;
 use super::profile::{Profile, Pva};
-use super::roots::{Param, Roots, find_roots_piecewise};
+use super::roots::{Param, Roots, Shape, find_roots_piecewise};
 use super::step1::{pos_tol, touch_tol};
 
 /// A member of the family: direction, branch and reversal acceleration (mirrored frame).
@@ -205,15 +205,7 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
             };
             let mut roots = Roots::default();
             // No monotone part is known: every piece is sampled.
-            find_roots_piecewise(
-                &mut f,
-                br,
-                (f64::NEG_INFINITY, f64::INFINITY),
-                0.0,
-                tol,
-                touch,
-                &mut roots,
-            );
+            find_roots_piecewise(&mut f, br, &Shape::UNKNOWN, tol, touch, &mut roots);
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,

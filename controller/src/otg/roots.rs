@@ -319,28 +319,46 @@ pub fn find_roots(
     gv[SAMPLES]
 }
 
+/// What the caller knows of f's shape between its breakpoints.
+#[derive(Clone, Copy, Debug)]
+pub struct Shape {
+    /// f is strictly monotone outside this open interval (whose ends are breakpoints): a
+    /// piece there has at most one root, found from its end values alone, with no interior
+    /// samples and no search for touching roots.
+    pub monotone_outside: (f64, f64),
+    /// f is a quadratic polynomial on each monotone piece outside this open interval (whose
+    /// ends are breakpoints): its root there is solved for, not searched.
+    pub quadratic_outside: (f64, f64),
+    /// A piece no wider than this is a rounding artifact (two breakpoints that are one value
+    /// in exact arithmetic, such as a stop velocity of 1e-17 beside 0): only its ends and at
+    /// most one sign change count. Sampled, its interior gives a flood of roots of rounding
+    /// noise (measured: 16 on a state on its final arc, which crowded out the arc itself).
+    pub min_width: f64,
+}
+
+impl Shape {
+    /// Nothing known: every piece is sampled.
+    pub const UNKNOWN: Shape = Shape {
+        monotone_outside: (f64::NEG_INFINITY, f64::INFINITY),
+        quadratic_outside: (f64::NEG_INFINITY, f64::INFINITY),
+        min_width: 0.0,
+    };
+}
+
 /// [`find_roots`] on every piece between consecutive breakpoints `br` (sorted ascending;
-/// empty pieces are skipped). Adjacent pieces share an end, so its value is evaluated once.
-///
-/// f is known to be strictly monotone outside `(mono_lo, mono_hi)` (both breakpoints): a
-/// piece there has at most one root, found from its end values alone, with no interior
-/// samples and no search for touching roots.
-///
-/// A piece no wider than `min_width` is a rounding artifact (two breakpoints that are one
-/// value in exact arithmetic, such as a stop velocity of 1e-17 beside 0): only its ends and
-/// at most one sign change count. Sampled, its interior gives a flood of roots of rounding
-/// noise (measured: 16 on a state on its final arc, which crowded out the arc itself).
-#[allow(clippy::too_many_arguments)]
+/// empty pieces are skipped), using what `shape` says of f. Adjacent pieces share an end, so
+/// its value is evaluated once.
 pub fn find_roots_piecewise(
     f: &mut impl FnMut(Param) -> f64,
     br: &[f64],
-    (mono_lo, mono_hi): (f64, f64),
-    min_width: f64,
+    shape: &Shape,
     tol: f64,
     touch_tol: f64,
     out: &mut Roots,
 ) {
-    let plain = |lo: f64, hi: f64| hi - lo <= min_width || hi <= mono_lo || lo >= mono_hi;
+    let (mono_lo, mono_hi) = shape.monotone_outside;
+    let plain =
+        |lo: f64, hi: f64| hi - lo <= shape.min_width || hi <= mono_lo || lo >= mono_hi;
     // f at br[i], carried from piece to piece.
     let mut f_end = None;
     let mut i = 0;
@@ -355,7 +373,8 @@ pub fn find_roots_piecewise(
             while k + 1 < br.len() && (br[k + 1] <= br[k] || plain(br[k], br[k + 1])) {
                 k += 1;
             }
-            f_end = Some(monotone_run(f, &br[i..=k], tol, touch_tol, out, f_end));
+            let run = &br[i..=k];
+            f_end = Some(monotone_run(f, run, shape, tol, touch_tol, out, f_end));
             i = k;
         } else {
             f_end = Some(find_roots(f, lo, hi, tol, touch_tol, out, f_end));
@@ -370,6 +389,7 @@ pub fn find_roots_piecewise(
 fn monotone_run(
     f: &mut impl FnMut(Param) -> f64,
     pts: &[f64],
+    shape: &Shape,
     tol: f64,
     touch_tol: f64,
     out: &mut Roots,
@@ -405,10 +425,66 @@ fn monotone_run(
         }
     }
     let (a, b) = (pts[lo], pts[hi]);
-    let mut g = |th: f64| f(map(a, b, th));
-    let r = bracketed_root(&mut g, 0.0, flo, 1.0, fhi, tol);
-    out.push(map(a, b, r));
+    let (q_lo, q_hi) = shape.quadratic_outside;
+    if b <= q_lo || a >= q_hi {
+        out.push(quadratic_root(f, (a, flo), (b, fhi), tol));
+    } else {
+        let mut g = |th: f64| f(map(a, b, th));
+        let r = bracketed_root(&mut g, 0.0, flo, 1.0, fhi, tol);
+        out.push(map(a, b, r));
+    }
     fb
+}
+
+/// The root of f on [a, b] (a sign change between the ends) where f is a quadratic
+/// polynomial: the parabola through the ends and the midpoint, solved in the stable form,
+/// then checked; a residual above `tol` (rounding of the fit) is polished by Brent's
+/// method on the side of the bracket that holds the root, a few ulps wide.
+fn quadratic_root(
+    f: &mut impl FnMut(Param) -> f64,
+    (a, fa): (f64, f64),
+    (b, fb): (f64, f64),
+    tol: f64,
+) -> Param {
+    let h = 0.5 * (b - a);
+    let m = a + h;
+    let fm = f(Param::at(m));
+    // f = c0 + c1·u + c2·u² in u = (x − m)/h: f(−1) = fa, f(0) = fm, f(1) = fb.
+    let (c0, c1, c2) = (fm, 0.5 * (fb - fa), 0.5 * (fa + fb) - fm);
+    let disc = c1 * c1 - 4.0 * c2 * c0;
+    let q = -0.5 * (c1 + c1.signum() * disc.max(0.0).sqrt());
+    let inside = |u: f64| (-1.0..=1.0).contains(&u);
+    let u = [q / c2, c0 / q]
+        .into_iter()
+        .find(|&u| u.is_finite() && inside(u))
+        .unwrap_or(0.0);
+    // As an offset from the nearer end, which keeps a root next to a cusp exact.
+    let at = |u: f64| {
+        if u < 0.0 {
+            Param {
+                base: a,
+                off: h * (u + 1.0),
+            }
+        } else {
+            Param {
+                base: b,
+                off: -h * (1.0 - u),
+            }
+        }
+    };
+    let x = at(u);
+    let fx = f(x);
+    if fx.abs() <= tol || fx.is_nan() {
+        return x;
+    }
+    // Polish on the side of u that holds the sign change.
+    let (lo, flo, hi, fhi) = if (fx > 0.0) == (fa > 0.0) {
+        (u, fx, 1.0, fb)
+    } else {
+        (-1.0, fa, u, fx)
+    };
+    let mut g = |u: f64| f(at(u));
+    at(bracketed_root(&mut g, lo, flo, hi, fhi, tol))
 }
 
 /// Brent's minimization (golden-section steps, parabolic steps where they behave) of

@@ -16,7 +16,7 @@
 //! duration of an extremal profile (t3 = 0 or |v3| = vmax), as in Ruckig's step 1.
 
 use super::family::{Direct, Dof};
-use super::roots::{MAX_ROOTS, Param, Roots, find_roots, find_roots_piecewise};
+use super::roots::{MAX_ROOTS, Param, Roots, Shape, find_roots, find_roots_piecewise};
 
 /// Capacity of one joint's component list.
 pub const MAX_COMPONENTS: usize = 16;
@@ -263,9 +263,18 @@ pub fn feasible(d: &Dof) -> Feasible {
     // Beyond every cusp and 0, f is strictly monotone: both transfers then run in the
     // direction of the cruise, so each one's velocity curve rises pointwise with v3 and its
     // duration grows, while it adds distance of the cruise's sign.
-    let mono = (d.s0.min(d.s1).min(0.0), d.s0.max(d.s1).max(0.0));
+    // Beyond where both transfers saturate at amax, each one's coast grows linearly with
+    // v3 while its arcs stay fixed, so its distance is quadratic in v3, and so is f.
+    let shape = Shape {
+        monotone_outside: (d.s0.min(d.s1).min(0.0), d.s0.max(d.s1).max(0.0)),
+        quadratic_outside: (
+            (d.s0 - sat((-a0).max(0.0))).min(d.s1 - sat(af.max(0.0))),
+            (d.s0 + sat(a0.max(0.0))).max(d.s1 + sat((-af).max(0.0))),
+        ),
+        min_width: 1e-15 * vmax,
+    };
     let mut f = |v: Param| d.pd - memo.cruise(d, v).0;
-    find_roots_piecewise(&mut f, &br, mono, 1e-15 * vmax, tol, touch, &mut roots);
+    find_roots_piecewise(&mut f, &br, &shape, tol, touch, &mut roots);
     roots.push(Param::at(-vmax));
     roots.push(Param::at(vmax));
     roots.push(Param::at(0.0));
