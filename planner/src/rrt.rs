@@ -681,7 +681,12 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             for i in 0..dim {
                 let yi = 0.5 * (ys[i] + yg[i]) + u[i] - 2.0 * dot * v[i];
                 out[i] = yi / self.w[i];
-                if out[i] < self.slo[i] || out[i] > self.shi[i] {
+                if self.shi[i] <= self.slo[i] {
+                    // A fixed joint (a jaw whose start and goal agree): the sample's
+                    // projection onto it is still inside the ellipsoid, as start and goal
+                    // both lie on it.
+                    out[i] = self.slo[i];
+                } else if out[i] < self.slo[i] || out[i] > self.shi[i] {
                     inside = false;
                 }
             }

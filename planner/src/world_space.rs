@@ -192,6 +192,31 @@ impl<'w> WorldSpace<'w> {
         self.moving.iter().flat_map(|a| joints[a.index()]).collect()
     }
 
+    /// This space with every moving arm's jaw bounded by its values at `start` and `goal`.
+    ///
+    /// The jaw is no degree of freedom for going around obstacles: a move opens or closes it
+    /// only as far as its ends do, monotonically (the executed trajectory stays within the
+    /// range of its waypoints in every joint). Sampled over its whole range, an intermediate
+    /// waypoint could open the jaw of the arm holding the needle past the hold value and drop
+    /// it: the soak saw that on a 3-waypoint move of the gripper while it held the needle.
+    /// States of the wrong length, or ends outside the limits, keep the limits (validation
+    /// reports them).
+    pub fn with_jaws_between(&self, start: &[f64], goal: &[f64]) -> WorldSpace<'w> {
+        let mut s = self.clone();
+        if start.len() != self.lo.len() || goal.len() != self.lo.len() {
+            return s;
+        }
+        for k in 0..self.moving.len() {
+            let i = 5 * k + 4;
+            let (a, b) = (start[i].min(goal[i]), start[i].max(goal[i]));
+            if a >= self.lo[i] && b <= self.hi[i] {
+                s.lo[i] = a;
+                s.hi[i] = b;
+            }
+        }
+        s
+    }
+
     fn within_limits(&self, q: &[f64]) -> Option<usize> {
         (0..q.len()).find(|&i| {
             q[i] < self.lo[i] - crate::rrt::LIMIT_TOLERANCE
@@ -380,7 +405,7 @@ pub fn plan_to(
     opts: &PlannerOptions,
 ) -> Result<PlanOutcome, PlannerError> {
     match resolve_goal(space, start, goal) {
-        Ok(g) => crate::rrt::plan(space, start, &g, opts),
+        Ok(g) => crate::rrt::plan(&space.with_jaws_between(start, &g), start, &g, opts),
         Err(f) => Ok(failed(f)),
     }
 }
@@ -478,7 +503,8 @@ pub fn plan_scenario(
             res,
             cfg.corridor,
         );
-        let outcome = crate::rrt::plan(&space, &start, &goal, opts)?;
+        let outcome =
+            crate::rrt::plan(&space.with_jaws_between(&start, &goal), &start, &goal, opts)?;
         let ok = outcome.solved();
         legs.push(Leg {
             name,
