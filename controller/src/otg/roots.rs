@@ -357,8 +357,7 @@ pub fn find_roots_piecewise(
     out: &mut Roots,
 ) {
     let (mono_lo, mono_hi) = shape.monotone_outside;
-    let plain =
-        |lo: f64, hi: f64| hi - lo <= shape.min_width || hi <= mono_lo || lo >= mono_hi;
+    let plain = |lo: f64, hi: f64| hi - lo <= shape.min_width || hi <= mono_lo || lo >= mono_hi;
     // f at br[i], carried from piece to piece.
     let mut f_end = None;
     let mut i = 0;
