@@ -16,7 +16,7 @@ use sim_bridge::collision::World;
 use sim_bridge::metric::cartesian_bound;
 use sim_bridge::motion_check::{ContactRule, MotionChecker};
 use sim_bridge::needle::NeedlePlacement;
-use sim_bridge::plant::Joints2;
+use sim_bridge::plant::{Holder, Joints2};
 
 use crate::machine::Refusal;
 
@@ -82,6 +82,16 @@ pub enum Rejection {
         /// The generator's message.
         reason: String,
     },
+    /// The path opens the jaw that holds the needle past the hold value: the needle would
+    /// fall (the plant's own release rule, run along the corridor).
+    DropsNeedle {
+        /// The step.
+        step: usize,
+        /// The arm that held it.
+        holder: ArmId,
+        /// Its jaw where the needle falls.
+        jaw: f64,
+    },
 }
 
 impl Rejection {
@@ -97,6 +107,7 @@ impl Rejection {
             Self::StartMismatch { .. } => 204,
             Self::Collision { .. } => 205,
             Self::Trajectory { .. } => 206,
+            Self::DropsNeedle { .. } => 207,
         }
     }
 
@@ -111,6 +122,7 @@ impl Rejection {
             Self::StartMismatch { .. } => "StartMismatch",
             Self::Collision { .. } => "Collision",
             Self::Trajectory { .. } => "Trajectory",
+            Self::DropsNeedle { .. } => "DropsNeedle",
         }
     }
 
@@ -141,6 +153,10 @@ impl Rejection {
             }
             Self::Collision { step, pair } => write!(out, "step {step}: {pair}"),
             Self::Trajectory { step, reason } => write!(out, "step {step}: {reason}"),
+            Self::DropsNeedle { step, holder, jaw } => write!(
+                out,
+                "step {step}: {holder}'s jaw at {jaw:.3} drops the needle it holds"
+            ),
         };
     }
 }
@@ -241,7 +257,8 @@ fn weighted(weights: &[f64; 5], a: &Joints2, b: &Joints2) -> f64 {
 /// Checks the corridor of every step: each straight joint segment sampled at
 /// [`CORRIDOR_RESOLUTION`], the moving arms inflated by the Cartesian bound of
 /// `EXECUTED_DEVIATION + resolution / 2` (every point of the segment lies within half a
-/// step of a sample), the needle following the jaws.
+/// step of a sample), the needle following the jaws. A state where the needle falls out of
+/// its holder's jaw is refused as [`Rejection::DropsNeedle`]: no task lets go of it.
 ///
 /// # Returns
 /// The number of states checked.
@@ -304,7 +321,16 @@ pub fn check_corridor(
                         x[arm][j] = from[arm][j] + s * (to[arm][j] - from[arm][j]);
                     }
                 }
-                if let Some(c) = checker.step(&x, rule, inflate) {
+                let held = checker.holder();
+                let hit = checker.step(&x, rule, inflate);
+                if let (Holder::Arm(h), Holder::Free) = (held, checker.holder()) {
+                    return Err(Rejection::DropsNeedle {
+                        step: si,
+                        holder: h,
+                        jaw: x[h.index()][shm_types::JAW],
+                    });
+                }
+                if let Some(c) = hit {
                     // The inflation covers half a step on each side and may be the only
                     // contact (a pose that clears by less than it): cover that stretch
                     // again with ten times finer samples and a tenth of the inflation.

@@ -357,6 +357,26 @@ fn bad_paths_are_rejected_with_a_reason_and_the_arms_keep_still() {
         Err(Rejection::Collision { pair, .. }) => assert!(pair.contains("hits"), "{pair}"),
         other => panic!("{other:?}"),
     }
+    // A move that opens the holder's jaw: the needle would fall.
+    let holder = placement.holder;
+    let mut open = r.start[holder.index()].to_vec();
+    open[shm_types::JAW] = r.robot.setup.jaw.open;
+    let mask = match holder {
+        sim_bridge::ArmId::Needle => ArmMask::NEEDLE,
+        sim_bridge::ArmId::Gripper => ArmMask::GRIPPER,
+    };
+    let drop = single_move(8, mask, &[r.start[holder.index()].to_vec(), open]);
+    let vp = validate_path(&drop.path, None).unwrap();
+    match check_corridor(&vp, &r.world, &r.start, placement) {
+        Err(e @ Rejection::DropsNeedle { step: 0, .. }) => {
+            assert_eq!(e.code(), 207);
+            let mut t = shm_types::Text::<96>::default();
+            e.write_detail(&mut t);
+            let text = t.as_str().unwrap_or_default();
+            assert!(text.contains("drops the needle"), "{text}");
+        }
+        other => panic!("{other:?}"),
+    }
     // While busy, a second path is refused and the first goes on.
     let mut core = core(&r, KinematicPlantConfig::default());
     core.offer(handoff_path(&r, 6).program(&r, &r.start), &r.start)

@@ -126,7 +126,12 @@ pub fn run(setup: DaemonSetup) -> Result<ExitReport, PlannerError> {
             .map(|sc| (sc.clone(), World::new(&s, &sc.obstacles)))
             .collect(),
     };
+    // Start-up phases are timed into the "planner running" line: a restart after kill -9
+    // once took a minute in the soak (docs/soak.md), and this says where.
+    let t_open = Instant::now();
     let t = Transport::open(&setup.instance, "planner", TransportOptions::default())?;
+    let open_ms = t_open.elapsed().as_secs_f64() * 1e3;
+    let t_ports = Instant::now();
     let run_id = t.run_id();
     let served = Arc::new(AtomicU64::new(0));
     let stop = Arc::new(AtomicBool::new(false));
@@ -156,6 +161,8 @@ pub fn run(setup: DaemonSetup) -> Result<ExitReport, PlannerError> {
         served: 0,
         published: 0,
     };
+    let ports_ms = t_ports.elapsed().as_secs_f64() * 1e3;
+    let t_beat = Instant::now();
     // The heartbeat starts last: a client that sees it finds every port of the daemon there
     // (requests sent earlier would be lost, since requests keep no history).
     let beat = spawn_heartbeat(
@@ -172,6 +179,9 @@ pub fn run(setup: DaemonSetup) -> Result<ExitReport, PlannerError> {
         scenarios = d.worlds.scenarios.len(),
         robot_hash = format!("{robot_hash:016x}"),
         run_id = format!("{run_id:016x}"),
+        open_ms = format!("{open_ms:.1}"),
+        ports_ms = format!("{ports_ms:.1}"),
+        heartbeat_ms = format!("{:.1}", t_beat.elapsed().as_secs_f64() * 1e3),
         "planner running"
     );
     let result = (|| -> Result<(), PlannerError> {

@@ -1223,11 +1223,30 @@ impl Driver {
         }
         self.spawn_planner()?;
         self.restarted(1);
-        let back = self
+        let t_spawn = Instant::now();
+        let mut back = self
             .wait_event(Duration::from_secs(30), |_, k| k == EventKind::PlannerBack)
             .is_some();
+        let mut stalled = String::new();
         if !back {
-            self.fail("no PlannerBack within 30 s of the restart".into());
+            // A restart after kill -9 has stalled for about a minute: in CI, two soaks'
+            // planners at once, which came up at the same instant (docs/soak.md). Say where
+            // it waits and for how long; only a planner that never comes up fails.
+            let waits = thread_waits(self.planner.pid() as u32);
+            back = self
+                .wait_event(Duration::from_secs(90), |_, k| k == EventKind::PlannerBack)
+                .is_some();
+            stalled = format!(
+                "; the restart stalled: {} after {:.1} s (threads waiting in: {waits} at 30 s)",
+                if back { "back" } else { "not back" },
+                t_spawn.elapsed().as_secs_f64()
+            );
+            self.note(&format!("planner restart stalled{stalled}"));
+            if !back {
+                self.fail(format!(
+                    "no PlannerBack within 120 s of the restart{stalled}"
+                ));
+            }
         }
         let ok = match self.joint_goal(ArmId::Gripper, false)? {
             Some((id, _)) => self.follow(id, true).finished,
@@ -1239,7 +1258,7 @@ impl Driver {
         Ok((
             true,
             format!(
-                "killed {} motion; PlannerLost {lost}, PlannerBack {back}, planning after restart {ok}",
+                "killed {} motion; PlannerLost {lost}, PlannerBack {back}, planning after restart {ok}{stalled}",
                 if mid.is_some() { "mid" } else { "without" }
             ),
         ))
