@@ -27,6 +27,16 @@ use crate::msg::Message;
 
 /// Where iceoryx2 keeps its shared memory.
 pub const SHM_PATH: &str = "/dev/shm";
+
+/// Where iceoryx2 keeps its node and service files: on the shared-memory tmpfs, like the
+/// segments, instead of iceoryx2's default `/tmp/iceoryx2` on the disk.
+///
+/// Node creation writes files there. On a disk busy with writeback (CI, just after building
+/// gigabytes), each planner start-up after `kill -9` waited about a minute in
+/// `folio_wait_bit` inside `Transport::open` (`open_ms` 65185, the heartbeat node's 60281 in
+/// the "planner running" line), two processes unblocking at the same instant. A stack that
+/// must start in milliseconds keeps those files in memory.
+pub const ROOT_PATH: &str = "/dev/shm/iceoryx2/";
 /// Attempts at `open_or_create` before giving up (with [`OPEN_BACKOFF`]: about 1 s, long
 /// enough for a peer that is cleaning a crashed node's ports right now to finish).
 pub const OPEN_ATTEMPTS: u32 = 40;
@@ -65,6 +75,11 @@ impl Transport {
             name: prefix.clone(),
             reason: format!("not a valid iceoryx2 file prefix: {e:?}"),
         })?;
+        let root: Path = ROOT_PATH.try_into().map_err(|e| ShmError::Name {
+            name: ROOT_PATH.to_owned(),
+            reason: format!("not a valid iceoryx2 root path: {e:?}"),
+        })?;
+        config.global.set_root_path(&root);
         let name: NodeName = node_name.try_into().map_err(|e| ShmError::Name {
             name: node_name.to_owned(),
             reason: format!("not a valid node name: {e:?}"),

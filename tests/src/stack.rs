@@ -151,7 +151,9 @@ pub fn client(instance: &Instance, name: &str) -> Result<Transport> {
 pub fn leftover_files(instance: &Instance) -> Vec<String> {
     let prefix = instance.file_prefix();
     let mut out = Vec::new();
-    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    // `/dev/shm` holds the segments and iceoryx2's node and service files
+    // (`shm_types::transport::ROOT_PATH`).
+    let mut stack = vec![PathBuf::from(shm_types::transport::SHM_PATH)];
     while let Some(dir) = stack.pop() {
         let Ok(rd) = std::fs::read_dir(&dir) else {
             continue;

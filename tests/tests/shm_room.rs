@@ -14,8 +14,7 @@ fn too_small_shm_is_refused_with_a_clear_error() {
     }
     let peer = env!("CARGO_BIN_EXE_wire-peer");
     let script = format!(
-        "mount -t tmpfs -o size=64k tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && \
-         mount -t tmpfs -o size=4m tmpfs /tmp/iceoryx2 && exec {peer} --instance small --rounds 3"
+        "mount -t tmpfs -o size=64k tmpfs /dev/shm && exec {peer} --instance small --rounds 3"
     );
     let out = Command::new("unshare")
         .args(["-m", "sh", "-c", &script])

@@ -1538,8 +1538,7 @@ impl Driver {
             let size = sizes.remove(0);
             let inst = unique_instance("soak-shm");
             let script = format!(
-                "mount -t tmpfs -o size={size} tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && \
-                 mount -t tmpfs -o size=4m tmpfs /tmp/iceoryx2 && exec {} run --instance {}",
+                "mount -t tmpfs -o size={size} tmpfs /dev/shm && exec {} run --instance {}",
                 ctrl.display(),
                 inst.as_str()
             );

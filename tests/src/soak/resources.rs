@@ -19,12 +19,14 @@ pub fn fd_count(pid: i32) -> Option<u64> {
     Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count() as u64)
 }
 
-/// Files and bytes under `/dev/shm` and `/tmp/iceoryx2` whose name carries the instance's
+/// Files and bytes under `/dev/shm` whose name carries the instance's
 /// prefix (the one global management file included: it is there from start to end).
 pub fn shm_usage(instance: &Instance) -> (u64, u64) {
     let prefix = instance.file_prefix();
     let (mut files, mut bytes) = (0, 0);
-    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    // `/dev/shm` holds the segments and iceoryx2's node and service files
+    // (`shm_types::transport::ROOT_PATH`).
+    let mut stack = vec![PathBuf::from(shm_types::transport::SHM_PATH)];
     while let Some(dir) = stack.pop() {
         let Ok(rd) = std::fs::read_dir(&dir) else {
             continue;
