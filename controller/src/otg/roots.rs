@@ -587,3 +587,62 @@ fn touch_search(
         out.push(map(lo, hi, x));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quadratic_root_is_solved_exactly_from_three_values() {
+        let mut n = 0;
+        let mut f = |x: Param| {
+            n += 1;
+            let x = x.x();
+            (x - 0.3) * (x + 2.0)
+        };
+        let (fa, fb) = (f(Param::at(0.0)), f(Param::at(1.0)));
+        let r = quadratic_root(&mut f, (0.0, fa), (1.0, fb), 1e-15);
+        assert!((r.x() - 0.3).abs() < 1e-15, "{}", r.x());
+        // The two ends, the midpoint and the check: no search.
+        assert_eq!(n, 4);
+    }
+
+    #[test]
+    fn a_monotone_run_finds_its_one_root_from_the_ends_and_a_bisection() {
+        let br = [-1.0, -0.5, 0.0, 0.25, 1.0];
+        let shape = Shape {
+            monotone_outside: (-2.0, -2.0),
+            quadratic_outside: (f64::NEG_INFINITY, f64::INFINITY),
+            min_width: 0.0,
+        };
+        let mut n = 0;
+        let mut f = |x: Param| {
+            n += 1;
+            let x = x.x();
+            0.1 - x * x * x - x
+        };
+        let mut out = Roots::default();
+        find_roots_piecewise(&mut f, &br, &shape, 1e-15, 1e-12, &mut out);
+        assert_eq!(out.n, 1);
+        let x = out.x[0].x();
+        assert!((0.1 - x * x * x - x).abs() < 1e-15, "{x}");
+        assert!((0.0..0.25).contains(&x));
+        // No interior samples: the run's ends, a bisection point, then Brent (10 measured).
+        assert!(n <= 12, "{n} evaluations");
+    }
+
+    #[test]
+    fn brent_bounds_a_flat_then_steep_residual() {
+        // Flat over most of the bracket, steep near the root: regula falsi needed 30-60
+        // evaluations on such residuals of the fixtures (25 measured here).
+        let mut n = 0;
+        let mut g = |x: f64| {
+            n += 1;
+            (x - 0.99).tanh() * 1e-7 + if x > 0.99 { (x - 0.99) * 10.0 } else { 0.0 }
+        };
+        let (ga, gb) = (g(0.0), g(1.0));
+        let r = bracketed_root(&mut g, 0.0, ga, 1.0, gb, 1e-22);
+        assert!((r - 0.99).abs() < 1e-12, "{r}");
+        assert!(n <= 30, "{n} evaluations");
+    }
+}
