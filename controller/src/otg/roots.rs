@@ -627,7 +627,7 @@ mod tests {
         let x = out.x[0].x();
         assert!((0.1 - x * x * x - x).abs() < 1e-15, "{x}");
         assert!((0.0..0.25).contains(&x));
-        // No interior samples: the run's ends, a bisection point, then Brent (10 measured).
+        // No interior samples: the run's ends, two bisection points, then Brent (10 measured).
         assert!(n <= 12, "{n} evaluations");
     }
 
