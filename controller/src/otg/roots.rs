@@ -114,7 +114,7 @@ fn smoothstep(th: f64) -> f64 {
 #[inline]
 fn sample(lo: f64, hi: f64, i: usize) -> Param {
     // smoothstep(i / 6) for i = 1, 2, 3 (8/108, 7/27, 1/2), and its mirror from hi for
-    // i = 3, 4, 5: exactly what `map` computes at these θ.
+    // i = 3, 4, 5: the exact values, which `map` at θ = i / 6 computes to within an ulp.
     const NEAR: [f64; 4] = [0.0, 8.0 / 108.0, 7.0 / 27.0, 0.5];
     let w = hi - lo;
     match i {

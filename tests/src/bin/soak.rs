@@ -1229,9 +1229,10 @@ impl Driver {
             .is_some();
         let mut stalled = String::new();
         if !back {
-            // A restart after kill -9 has stalled for about a minute: in CI, two soaks'
-            // planners at once, which came up at the same instant (docs/soak.md). Say where
-            // it waits and for how long; only a planner that never comes up fails.
+            // A restart after kill -9 once stalled for a minute in CI: iceoryx2's node files
+            // on a disk under writeback, before they moved to tmpfs (docs/soak.md). Should it
+            // recur, say where it waits and for how long; only a planner that never comes up
+            // fails.
             let waits = thread_waits(self.planner.pid() as u32);
             back = self
                 .wait_event(Duration::from_secs(90), |_, k| k == EventKind::PlannerBack)
