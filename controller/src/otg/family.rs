@@ -99,10 +99,9 @@ impl Dof {
         (d.dist + a.dist, d.dur + a.dur)
     }
 
-    /// Builds the cruise-family profile (v3, t3) onto `prof`.
-    pub fn build_cruise(&self, v3: Param, t3: f64, prof: &mut Profile) -> bool {
-        let d = self.dep(v3);
-        let a = self.arr(v3);
+    /// Pushes the cruise-family profile made of the transfers `d` (departure) and `a`
+    /// (arrival) with a cruise of `t3` onto `prof`.
+    pub fn push_cruise(d: &Transfer, a: &Transfer, t3: f64, prof: &mut Profile) -> bool {
         let mut ok = prof.push(d.j, d.t[0]) && prof.push(0.0, d.t[1]) && prof.push(-d.j, d.t[2]);
         ok = ok && prof.push(0.0, t3);
         // Arrival: reversed order, same jerk signs.

@@ -104,6 +104,28 @@ pub fn map(lo: f64, hi: f64, th: f64) -> Param {
     }
 }
 
+/// The linear map x = lo + (hi − lo)·θ, as an offset from the nearer end (for residuals
+/// that are smooth up to the ends, where [`map`]'s flattening would only add curvature).
+#[inline]
+pub fn lerp(lo: f64, hi: f64, th: f64) -> Param {
+    let w = hi - lo;
+    if th <= 0.0 {
+        Param::at(lo)
+    } else if th >= 1.0 {
+        Param::at(hi)
+    } else if th < 0.5 {
+        Param {
+            base: lo,
+            off: w * th,
+        }
+    } else {
+        Param {
+            base: hi,
+            off: -w * (1.0 - th),
+        }
+    }
+}
+
 /// θ²(3 − 2θ).
 #[inline]
 fn smoothstep(th: f64) -> f64 {
@@ -217,6 +239,86 @@ pub fn bracketed_root(
         }
     }
     b
+}
+
+/// Newton's method safeguarded by a bracket, for g on [a, b] with g(a) and g(b) of opposite
+/// signs (or one zero), where `g` returns the value and the slope. Starts at the secant
+/// point of the ends; a Newton step that leaves the bracket, or does not halve the step
+/// before last, is replaced by bisection. Returns where |g| <= tol, or the best point once
+/// the step is a few ulps.
+///
+/// On step 2's residual it takes half of Brent's evaluations (measured on the 4-joint
+/// fixtures: 14 instead of 28.5 per case), at the cost of one slope per evaluation.
+pub fn newton_root(
+    g: &mut impl FnMut(f64) -> (f64, f64),
+    a: f64,
+    fa: f64,
+    b: f64,
+    fb: f64,
+    tol: f64,
+) -> f64 {
+    if fa == 0.0 {
+        return a;
+    }
+    if fb == 0.0 {
+        return b;
+    }
+    // neg / pos: the bracket ends where g < 0 and g > 0.
+    let (mut neg, mut pos) = if fa < 0.0 { (a, b) } else { (b, a) };
+    let mut x = a - fa * (b - a) / (fb - fa);
+    if !(x > a.min(b) && x < a.max(b)) {
+        x = 0.5 * (a + b);
+    }
+    let mut step_old = (b - a).abs();
+    let mut step = step_old;
+    let (mut best, mut best_f) = if fa.abs() < fb.abs() {
+        (a, fa)
+    } else {
+        (b, fb)
+    };
+    for _ in 0..100 {
+        let (fx, dfx) = g(x);
+        if fx.is_nan() {
+            return best;
+        }
+        if fx.abs() < best_f.abs() {
+            (best, best_f) = (x, fx);
+        }
+        if fx.abs() <= tol {
+            return x;
+        }
+        if fx < 0.0 {
+            neg = x;
+        } else {
+            pos = x;
+        }
+        let (lo, hi) = (neg.min(pos), neg.max(pos));
+        let dx = fx / dfx;
+        // A Newton step below the resolution of x: the root is as exact as x can be. (An
+        // infinite slope, at a cusp, proves nothing: bisection.)
+        if dfx.is_finite() && dx.abs() <= 2.0 * f64::EPSILON * x.abs() {
+            return best;
+        }
+        let newton = x - dx;
+        let next = if newton.is_finite()
+            && newton > lo
+            && newton < hi
+            && (2.0 * (newton - x)).abs() <= step_old
+        {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        step_old = step;
+        step = (next - x).abs();
+        if step <= 2.0 * f64::EPSILON * x.abs().max(next.abs())
+            || hi - lo <= 4.0 * f64::EPSILON * hi.abs().max(lo.abs())
+        {
+            return best;
+        }
+        x = next;
+    }
+    best
 }
 
 /// Number of sampling intervals per piece.
@@ -644,5 +746,38 @@ mod tests {
         let r = bracketed_root(&mut g, 0.0, ga, 1.0, gb, 1e-22);
         assert!((r - 0.99).abs() < 1e-12, "{r}");
         assert!(n <= 30, "{n} evaluations");
+    }
+
+    #[test]
+    fn newton_converges_quadratically_and_stops_at_the_resolution_of_x() {
+        // A smooth residual: a handful of steps to full precision.
+        let mut n = 0;
+        let mut g = |x: f64| {
+            n += 1;
+            (x * x * x + x - 0.5, 3.0 * x * x + 1.0)
+        };
+        let r = newton_root(&mut g, 0.0, -0.5, 1.0, 1.5, 1e-300);
+        assert!((r * r * r + r - 0.5).abs() <= 4.0 * f64::EPSILON, "{r}");
+        assert!(n <= 7, "{n} evaluations");
+        // A tolerance below the rounding of the residual can never be met: the solve ends
+        // once the Newton step is below one ulp of x, not by bisecting to the end.
+        let mut n = 0;
+        let mut g = |x: f64| {
+            n += 1;
+            (0.058 * (x - 0.967_760_674_227_886), 0.058)
+        };
+        let r = newton_root(&mut g, 0.0, -0.056, 1.0, 0.0019, 1e-30);
+        assert!((r - 0.967_760_674_227_886).abs() <= 4e-16, "{r}");
+        assert!(n <= 4, "{n} evaluations");
+        // A Newton step out of the bracket (an almost flat start) falls back to bisection.
+        let mut g = |x: f64| {
+            (
+                (x - 0.9).powi(3) + 1e-3 * (x - 0.9),
+                3.0 * (x - 0.9).powi(2) + 1e-3,
+            )
+        };
+        let (ga, gb) = (g(0.0).0, g(1.0).0);
+        let r = newton_root(&mut g, 0.0, ga, 1.0, gb, 1e-300);
+        assert!((r - 0.9).abs() < 1e-12, "{r}");
     }
 }

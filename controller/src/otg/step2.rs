@@ -3,23 +3,26 @@
 //! Within a cruise component [v_lo, v_hi] the residual
 //! H_T(v3) = P(v3) + v3·(T − T(v3)) − pd  (the position error of "transfer to v3, cruise for
 //! the rest of T, arrive") equals v3·(T − G(v3)), and G is monotone on the component, so H_T
-//! changes sign exactly once there: H_T(v_lo) <= 0 <= H_T(v_hi). A bracketed solve finds it
-//! without dividing by v3 (well conditioned at v3 = 0), and t3 = T − T(v3) keeps the
-//! duration exact. The shape of a non-limiting joint is not unique; this one is the
+//! changes sign exactly once there: H_T(v_lo) <= 0 <= H_T(v_hi), values known from the
+//! component's durations without an evaluation. Newton's method inside that bracket, with
+//! the transfers' analytic slopes, finds it without dividing by v3 (well conditioned at
+//! v3 = 0), and t3 = T − T(v3) keeps the duration exact. The transfers of the last
+//! evaluations are kept, so the profile is built without evaluating the root again. The shape of a non-limiting joint is not unique; this one is the
 //! lowest-velocity-change profile of the family, a natural choice for a robot.
 
 use super::family::Dof;
 use super::profile::Profile;
-use super::roots::{Param, bracketed_root, map};
+use super::roots::{Param, lerp, newton_root};
 use super::step1::{Component, Kind, pos_tol};
+use super::transfer::{Transfer, transfer_slope};
 
 /// Appends to `prof` the profile of component `c` with duration `t` (relative to the start
 /// of `d`). Returns false only on an internal construction failure.
 pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
     match c.kind {
         Kind::Wait => {
-            let (_, t0) = d.cruise(Param::at(0.0));
-            d.build_cruise(Param::at(0.0), t - t0, prof)
+            let (dep, arr) = (d.dep(Param::at(0.0)), d.arr(Param::at(0.0)));
+            Dof::push_cruise(&dep, &arr, t - dep.dur - arr.dur, prof)
         }
         Kind::Direct(dir) => d.build_direct(dir, prof),
         Kind::Arc { j } => prof.push(j, c.t_lo),
@@ -28,25 +31,51 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
             // The parameter end that realizes the shortest / longest duration.
             let (v_short, v_long) = if positive { (v_hi, v_lo) } else { (v_lo, v_hi) };
             let eps = 1e-15 * (1.0 + t);
+            let mut seen = Seen::default();
             let v3 = if t <= c.t_lo + eps {
                 v_short
             } else if c.t_hi.is_finite() && t >= c.t_hi - eps {
                 v_long
             } else {
                 let (lo, hi) = (v_lo.x(), v_hi.x());
+                // H and its slope H' = P' + (T − T(v3)) − v3·T', in v3 itself: H is close to
+                // linear there (Newton takes 3–4 steps), and the smoothstep map of the root
+                // search would only add curvature.
                 let mut h = |th: f64| {
-                    let v = map(lo, hi, th);
-                    let (p, tt) = d.cruise(v);
-                    p + v.x() * (t - tt) - d.pd
+                    let v = lerp(lo, hi, th);
+                    let (dep, arr) = (d.dep(v), d.arr(v));
+                    seen.push(v, dep, arr);
+                    let (dp0, dt0) = transfer_slope(&dep, d.start.v, d.start.a, &d.lim);
+                    let (dp1, dt1) = transfer_slope(&arr, d.target.v, -d.target.a, &d.lim);
+                    let rest = t - dep.dur - arr.dur;
+                    let slope = dp0 + dp1 + rest - v.x() * (dt0 + dt1);
+                    let hv = dep.dist + arr.dist + v.x() * rest - d.pd;
+                    (hv, slope * (hi - lo))
                 };
-                let (ha, hb) = (h(0.0), h(1.0));
+                // H = v3·(T − G(v3)), and the component's ends are where G is t_lo and
+                // t_hi: its end values need no evaluation (except at v3 = 0, where G is
+                // infinite and H is the distance residual of the wait).
+                let (g_lo, g_hi) = if positive {
+                    (c.t_hi, c.t_lo)
+                } else {
+                    (c.t_lo, c.t_hi)
+                };
+                let end = |h: &mut dyn FnMut(f64) -> (f64, f64), th: f64, x: f64, g: f64| {
+                    if x != 0.0 && g.is_finite() {
+                        x * (t - g)
+                    } else {
+                        h(th).0
+                    }
+                };
+                let ha = end(&mut h, 0.0, lo, g_lo);
+                let hb = end(&mut h, 1.0, hi, g_hi);
                 if ha >= 0.0 {
                     v_lo
                 } else if hb <= 0.0 {
                     v_hi
                 } else {
                     let tol = pos_tol(d);
-                    map(lo, hi, bracketed_root(&mut h, 0.0, ha, 1.0, hb, tol))
+                    lerp(lo, hi, newton_root(&mut h, 0.0, ha, 1.0, hb, tol))
                 }
             };
             // A duration past an isolated component (accepted within the synchronization's
@@ -54,8 +83,31 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
             // hidden at the end by the target snap but carried by every later state of a
             // re-plan loop. The profile ends at its own duration instead, and the joint
             // continues with the target's motion for the remaining Δt.
-            let (_, tt) = d.cruise(v3);
-            d.build_cruise(v3, (t.min(c.t_hi) - tt).max(0.0), prof)
+            let (dep, arr) = seen.get(v3).unwrap_or_else(|| (d.dep(v3), d.arr(v3)));
+            let tt = dep.dur + arr.dur;
+            Dof::push_cruise(&dep, &arr, (t.min(c.t_hi) - tt).max(0.0), prof)
         }
+    }
+}
+
+/// The last few transfers a solve evaluated, so that the profile at its root is built
+/// without evaluating the family again.
+#[derive(Default)]
+struct Seen {
+    at: [(Param, Transfer, Transfer); 4],
+    n: usize,
+}
+
+impl Seen {
+    fn push(&mut self, v: Param, dep: Transfer, arr: Transfer) {
+        self.at[self.n % 4] = (v, dep, arr);
+        self.n += 1;
+    }
+
+    fn get(&self, v: Param) -> Option<(Transfer, Transfer)> {
+        self.at[..self.n.min(4)]
+            .iter()
+            .find(|(x, _, _)| *x == v)
+            .map(|&(_, dep, arr)| (dep, arr))
     }
 }

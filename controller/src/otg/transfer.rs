@@ -78,16 +78,15 @@ pub fn transfer_du(v0: f64, a0: f64, du: f64, lim: &TransferLimits) -> Transfer 
     let a1 = sigma * a0; // the start acceleration in the mirrored (upward) frame
     let ap0 = if a1 > 0.0 { a1 } else { 0.0 };
     let ap2 = lim.j * u + ap0 * ap0;
-    let (ta, tc, tb) = if ap2 <= lim.a_sq {
-        let ap = ap2.sqrt();
-        (((ap - a1) * lim.inv_j).max(0.0), 0.0, ap * lim.inv_j)
-    } else {
-        (
-            ((lim.a - a1) * lim.inv_j).max(0.0),
-            ((ap2 - lim.a_sq) * lim.inv_ja).max(0.0),
-            lim.a * lim.inv_j,
-        )
-    };
+    // Both cases computed and one selected, without a branch: which one applies changes
+    // from one evaluation to the next during a root search, and a mispredicted branch
+    // costs more than the few operations of the other case.
+    let saturated = ap2 > lim.a_sq;
+    let ap = if saturated { lim.a } else { ap2.sqrt() };
+    let coast = ((ap2 - lim.a_sq) * lim.inv_ja).max(0.0);
+    let tc = if saturated { coast } else { 0.0 };
+    let ta = ((ap - a1) * lim.inv_j).max(0.0);
+    let tb = ap * lim.inv_j;
     let j = sigma * lim.j;
     // The distance in closed form: the start state carried over T, plus each jerk phase's
     // j·((T − t_start)³ − (T − t_end)³)/6, with the difference of cubes factored so that a
@@ -105,9 +104,61 @@ pub fn transfer_du(v0: f64, a0: f64, du: f64, lim: &TransferLimits) -> Transfer 
     }
 }
 
+/// The slopes d(dist)/d(du) and d(dur)/d(du) of the transfer `tr` from (v0, a0) (the
+/// one-sided slopes where a phase starts or stops saturating). Infinite where the peak
+/// acceleration is zero (the cusp at the stop velocity, where the phases grow like √du).
+#[inline]
+pub fn transfer_slope(tr: &Transfer, v0: f64, a0: f64, lim: &TransferLimits) -> (f64, f64) {
+    let sigma = if tr.j >= 0.0 { 1.0 } else { -1.0 };
+    let [ta, tc, tb] = tr.t;
+    // Phase-length slopes: saturated, only the coast grows, by (J·du)/(J·A); otherwise the
+    // peak a_p = √(J·|du| + ap0²) moves both jerk phases by 1/(2·a_p).
+    let (dta, dtc, dtb) = if tc > 0.0 {
+        (0.0, sigma / lim.a, 0.0)
+    } else {
+        let k = sigma * 0.5 / (tb * lim.j);
+        (if ta > 0.0 { k } else { 0.0 }, 0.0, k)
+    };
+    let t = ta + tc + tb;
+    let w = tc + tb;
+    let dt = dta + dtc + dtb;
+    let dw = dtc + dtb;
+    let dcubes = dta * (t * t + t * w + w * w)
+        + ta * (2.0 * t * dt + dt * w + t * dw + 2.0 * w * dw)
+        - 3.0 * tb * tb * dtb;
+    let ddist = dt * (v0 + a0 * t) + tr.j * (1.0 / 6.0) * dcubes;
+    (ddist, dt)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slopes_match_finite_differences() {
+        let lim = TransferLimits::new(3.0, 1.0);
+        for &(v0, a0) in &[(0.0, 0.0), (0.5, 0.3), (0.5, -0.3), (-1.0, 0.9)] {
+            for &du in &[0.05, -0.05, 0.2, -0.2, 1.5, -1.5] {
+                let h = 1e-6;
+                let tr = transfer_du(v0, a0, du, &lim);
+                let (p, m) = (
+                    transfer_du(v0, a0, du + h, &lim),
+                    transfer_du(v0, a0, du - h, &lim),
+                );
+                let (sd, st) = transfer_slope(&tr, v0, a0, &lim);
+                let fd = (p.dist - m.dist) / (2.0 * h);
+                let ft = (p.dur - m.dur) / (2.0 * h);
+                assert!(
+                    (sd - fd).abs() <= 1e-6 * (1.0 + fd.abs()),
+                    "{v0} {a0} {du}: {sd} {fd}"
+                );
+                assert!(
+                    (st - ft).abs() <= 1e-6 * (1.0 + ft.abs()),
+                    "{v0} {a0} {du}: {st} {ft}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn reaches_target_velocity() {
