@@ -17,7 +17,7 @@
 
 use super::profile::{Profile, Pva};
 use super::roots::Param;
-use super::transfer::{Transfer, TransferLimits, stop_velocity, transfer_du};
+use super::transfer::{Transfer, TransferLimits, stop_velocity, transfer_du, transfer_slope};
 
 /// One joint's problem, after the brake pre-phase.
 #[derive(Clone, Copy, Debug)]
@@ -97,6 +97,17 @@ impl Dof {
         let d = self.dep(v3);
         let a = self.arr(v3);
         (d.dist + a.dist, d.dur + a.dur)
+    }
+
+    /// The distance residual pd − P(v3) of the cruise family with t3 = 0, with its slope in
+    /// v3 (from the transfers' analytic slopes).
+    #[inline]
+    pub fn residual_slope(&self, v3: Param) -> (f64, f64) {
+        let d = self.dep(v3);
+        let a = self.arr(v3);
+        let (s0, _) = transfer_slope(&d, self.start.v, self.start.a, &self.lim);
+        let (s1, _) = transfer_slope(&a, self.target.v, -self.target.a, &self.lim);
+        (self.pd - (d.dist + a.dist), -(s0 + s1))
     }
 
     /// Pushes the cruise-family profile made of the transfers `d` (departure) and `a`

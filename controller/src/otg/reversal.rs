@@ -205,7 +205,7 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
             };
             let mut roots = Roots::default();
             // No monotone part is known: every piece is sampled.
-            find_roots_piecewise(&mut f, br, &Shape::UNKNOWN, tol, touch, &mut roots);
+            find_roots_piecewise(&mut f, None, br, &Shape::UNKNOWN, tol, touch, &mut roots);
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,

@@ -447,11 +447,16 @@ impl Shape {
     };
 }
 
+/// f with its slope df/dx, where the caller has it: the root of a monotone run is then
+/// refined by Newton's method instead of Brent's.
+pub type Slope<'a> = Option<&'a mut dyn FnMut(Param) -> (f64, f64)>;
+
 /// [`find_roots`] on every piece between consecutive breakpoints `br` (sorted ascending;
 /// empty pieces are skipped), using what `shape` says of f. Adjacent pieces share an end, so
 /// its value is evaluated once.
 pub fn find_roots_piecewise(
     f: &mut impl FnMut(Param) -> f64,
+    mut slope: Slope<'_>,
     br: &[f64],
     shape: &Shape,
     tol: f64,
@@ -475,7 +480,8 @@ pub fn find_roots_piecewise(
                 k += 1;
             }
             let run = &br[i..=k];
-            f_end = Some(monotone_run(f, run, shape, tol, touch_tol, out, f_end));
+            let fe = monotone_run(f, &mut slope, run, shape, tol, touch_tol, out, f_end);
+            f_end = Some(fe);
             i = k;
         } else {
             f_end = Some(find_roots(f, lo, hi, tol, touch_tol, out, f_end));
@@ -486,9 +492,14 @@ pub fn find_roots_piecewise(
 
 /// [`find_roots`] for a run of pieces (breakpoints `pts`) on which f is strictly monotone:
 /// the ends within the touch tolerance, and the one sign change, located among the inner
-/// breakpoints by bisection and refined on its piece. Returns f at the run's end.
+/// breakpoints by bisection and refined on its piece: solved where f is quadratic, else by
+/// Newton's method in x itself with the caller's slope (f is smooth inside a piece, and
+/// with exact slopes [`map`]'s flattening only slows it: 15 % more evaluations measured),
+/// else by Brent's method in θ. Returns f at the run's end.
+#[allow(clippy::too_many_arguments)]
 fn monotone_run(
     f: &mut impl FnMut(Param) -> f64,
+    slope: &mut Slope<'_>,
     pts: &[f64],
     shape: &Shape,
     tol: f64,
@@ -529,6 +540,12 @@ fn monotone_run(
     let (q_lo, q_hi) = shape.quadratic_outside;
     if b <= q_lo || a >= q_hi {
         out.push(quadratic_root(f, (a, flo), (b, fhi), tol));
+    } else if let Some(fs) = slope.as_mut() {
+        let mut g = |th: f64| {
+            let (v, s) = fs(lerp(a, b, th));
+            (v, s * (b - a))
+        };
+        out.push(lerp(a, b, newton_root(&mut g, 0.0, flo, 1.0, fhi, tol)));
     } else {
         let mut g = |th: f64| f(map(a, b, th));
         let r = bracketed_root(&mut g, 0.0, flo, 1.0, fhi, tol);
@@ -724,13 +741,32 @@ mod tests {
             0.1 - x * x * x - x
         };
         let mut out = Roots::default();
-        find_roots_piecewise(&mut f, &br, &shape, 1e-15, 1e-12, &mut out);
+        find_roots_piecewise(&mut f, None, &br, &shape, 1e-15, 1e-12, &mut out);
         assert_eq!(out.n, 1);
         let x = out.x[0].x();
         assert!((0.1 - x * x * x - x).abs() < 1e-15, "{x}");
         assert!((0.0..0.25).contains(&x));
         // No interior samples: the run's ends, two bisection points, then Brent (10 measured).
         assert!(n <= 12, "{n} evaluations");
+        // With the slope, Newton's method refines it instead (3 slope evaluations measured).
+        let mut n = 0;
+        let mut ns = 0;
+        let mut f = |x: Param| {
+            n += 1;
+            let x = x.x();
+            0.1 - x * x * x - x
+        };
+        let mut fs = |x: Param| {
+            ns += 1;
+            let x = x.x();
+            (0.1 - x * x * x - x, -3.0 * x * x - 1.0)
+        };
+        let mut out = Roots::default();
+        find_roots_piecewise(&mut f, Some(&mut fs), &br, &shape, 1e-15, 1e-12, &mut out);
+        assert_eq!(out.n, 1);
+        let x = out.x[0].x();
+        assert!((0.1 - x * x * x - x).abs() < 1e-15, "{x}");
+        assert!(n <= 4 && ns <= 4, "{n} + {ns} evaluations");
     }
 
     #[test]

@@ -274,7 +274,8 @@ pub fn feasible(d: &Dof) -> Feasible {
         min_width: 1e-15 * vmax,
     };
     let mut f = |v: Param| d.pd - memo.cruise(d, v).0;
-    find_roots_piecewise(&mut f, &br, &shape, tol, touch, &mut roots);
+    let mut fs = |v: Param| d.residual_slope(v);
+    find_roots_piecewise(&mut f, Some(&mut fs), &br, &shape, tol, touch, &mut roots);
     roots.push(Param::at(-vmax));
     roots.push(Param::at(vmax));
     roots.push(Param::at(0.0));
