@@ -106,6 +106,7 @@ pub fn map(lo: f64, hi: f64, th: f64) -> Param {
 
 /// The linear map x = lo + (hi − lo)·θ, as an offset from the nearer end (for residuals
 /// that are smooth up to the ends, where [`map`]'s flattening would only add curvature).
+/// `lo > hi` is allowed: θ then runs from `lo` down to `hi`.
 #[inline]
 pub fn lerp(lo: f64, hi: f64, th: f64) -> Param {
     let w = hi - lo;
@@ -319,6 +320,31 @@ pub fn newton_root(
         x = next;
     }
     best
+}
+
+/// The root of f between `a` and `b` (values of opposite signs) by [`newton_root`] in
+/// u ∈ [0, 1] measured from the end where |f| is smaller, x = x0 + u·(x1 − x0) kept as an
+/// offset from the nearer end ([`lerp`]). Floating point is densest near u = 0, so a root
+/// a tiny distance from that end keeps its relative precision: next to a cusp, the common
+/// case of tiny moves (measured: measured from the far end instead, a 3e-9 move lost
+/// 1.2e-10 of its duration). `fs` returns f and df/dx.
+pub fn newton_between(
+    fs: &mut impl FnMut(Param) -> (f64, f64),
+    (a, fa): (f64, f64),
+    (b, fb): (f64, f64),
+    tol: f64,
+) -> Param {
+    let ((x0, f0), (x1, f1)) = if fb.abs() < fa.abs() {
+        ((b, fb), (a, fa))
+    } else {
+        ((a, fa), (b, fb))
+    };
+    let w = x1 - x0;
+    let mut g = |u: f64| {
+        let (v, s) = fs(lerp(x0, x1, u));
+        (v, s * w)
+    };
+    lerp(x0, x1, newton_root(&mut g, 0.0, f0, 1.0, f1, tol))
 }
 
 /// Number of sampling intervals per piece.
@@ -541,11 +567,7 @@ fn monotone_run(
     if b <= q_lo || a >= q_hi {
         out.push(quadratic_root(f, (a, flo), (b, fhi), tol));
     } else if let Some(fs) = slope.as_mut() {
-        let mut g = |th: f64| {
-            let (v, s) = fs(lerp(a, b, th));
-            (v, s * (b - a))
-        };
-        out.push(lerp(a, b, newton_root(&mut g, 0.0, flo, 1.0, fhi, tol)));
+        out.push(newton_between(fs, (a, flo), (b, fhi), tol));
     } else {
         let mut g = |th: f64| f(map(a, b, th));
         let r = bracketed_root(&mut g, 0.0, flo, 1.0, fhi, tol);
@@ -815,5 +837,21 @@ mod tests {
         let (ga, gb) = (g(0.0).0, g(1.0).0);
         let r = newton_root(&mut g, 0.0, ga, 1.0, gb, 1e-300);
         assert!((r - 0.9).abs() < 1e-12, "{r}");
+    }
+
+    #[test]
+    fn newton_between_keeps_a_root_next_to_a_cusp_relatively_exact() {
+        // The distance residual of a tiny rest-to-rest move: pd − |v|^1.5 on [−1, 0], its
+        // root a few millionths from the cusp at 0. Measured from −1, u would carry only
+        // 1e-16 absolutely (2e-11 of the root).
+        let r: f64 = 5.5e-6;
+        let pd = r.powf(1.5);
+        let mut fs = |v: Param| {
+            let x = -v.x();
+            (pd - x.powf(1.5), 1.5 * x.sqrt())
+        };
+        let (fa, fb) = (pd - 1.0, pd);
+        let root = newton_between(&mut fs, (-1.0, fa), (0.0, fb), 1e-15 * pd);
+        assert!((root.x() + r).abs() <= 1e-14 * r, "{:e}", root.x() + r);
     }
 }

@@ -12,7 +12,7 @@
 
 use super::family::Dof;
 use super::profile::Profile;
-use super::roots::{Param, lerp, newton_root};
+use super::roots::{Param, newton_between};
 use super::step1::{Component, Kind, pos_tol};
 use super::transfer::{Transfer, transfer_slope};
 
@@ -41,16 +41,14 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                 // H and its slope H' = P' + (T − T(v3)) − v3·T', in v3 itself: H is close to
                 // linear there (Newton takes 3–4 steps), and the smoothstep map of the root
                 // search would only add curvature.
-                let mut h = |th: f64| {
-                    let v = lerp(lo, hi, th);
+                let mut h = |v: Param| {
                     let (dep, arr) = (d.dep(v), d.arr(v));
                     seen.push(v, dep, arr);
                     let (dp0, dt0) = transfer_slope(&dep, d.start.v, d.start.a, &d.lim);
                     let (dp1, dt1) = transfer_slope(&arr, d.target.v, -d.target.a, &d.lim);
                     let rest = t - dep.dur - arr.dur;
                     let slope = dp0 + dp1 + rest - v.x() * (dt0 + dt1);
-                    let hv = dep.dist + arr.dist + v.x() * rest - d.pd;
-                    (hv, slope * (hi - lo))
+                    (dep.dist + arr.dist + v.x() * rest - d.pd, slope)
                 };
                 // H = v3·(T − G(v3)), and the component's ends are where G is t_lo and
                 // t_hi: its end values need no evaluation (except at v3 = 0, where G is
@@ -60,22 +58,22 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                 } else {
                     (c.t_lo, c.t_hi)
                 };
-                let end = |h: &mut dyn FnMut(f64) -> (f64, f64), th: f64, x: f64, g: f64| {
+                let end = |h: &mut dyn FnMut(Param) -> (f64, f64), x: f64, g: f64| {
                     if x != 0.0 && g.is_finite() {
                         x * (t - g)
                     } else {
-                        h(th).0
+                        h(Param::at(x)).0
                     }
                 };
-                let ha = end(&mut h, 0.0, lo, g_lo);
-                let hb = end(&mut h, 1.0, hi, g_hi);
+                let ha = end(&mut h, lo, g_lo);
+                let hb = end(&mut h, hi, g_hi);
                 if ha >= 0.0 {
                     v_lo
                 } else if hb <= 0.0 {
                     v_hi
                 } else {
                     let tol = pos_tol(d);
-                    lerp(lo, hi, newton_root(&mut h, 0.0, ha, 1.0, hb, tol))
+                    newton_between(&mut h, (lo, ha), (hi, hb), tol)
                 }
             };
             // A duration past an isolated component (accepted within the synchronization's
