@@ -376,3 +376,45 @@ fn a_state_on_its_final_arc_with_a_stop_velocity_of_rounding_size_follows_the_ar
         traj.duration()
     );
 }
+
+/// Synchronized durations that need the free-reversal family at a blocked duration, from
+/// seeded random campaigns (1.85 M cases): with 6 samples per piece of the reversal solve,
+/// 939730 came out 10 % longer (a 0.915 s reversal missed at 0.831 s); with 32, 333026 came
+/// out 24 % longer. The expected durations are the shortest found by any of 7 sampling
+/// configurations; every joint's profile is checked at them.
+#[test]
+fn reversal_solves_at_blocked_durations_find_the_shortest_common_duration() {
+    let cases = [
+        (
+            939730,
+            0.8309574042704924,
+            r#"{"id": 939730, "kind": "regression", "dofs": 4, "p0": [-2.305794656058654, 2.386699993500776, 0.8152393441041315, 0.7878370137731303], "v0": [-1.2282836477285302, 1.8749116605051024, -1.990108226322045, 0.0], "a0": [3.73131006442872, 4.781555084791538, 0.0, 0.0], "p1": [-1.991521794919029, 2.267410870239651, 0.8152373427592673, 0.7849763087209223], "v1": [0.6939370097550316, -2.2412381246315105, 1.2732271162063191, -0.5983130252444925], "a1": [2.2077029125600363, -2.130813863406803, -4.511270668135839, -1.5128815473372856], "vmax": [1.2282836477285302, 2.42447074508027, 2.875263758942197, 1.109871724657557], "amax": [5.65509433938126, 5.645156180577985, 8.404875184876094, 3.911819445471011], "jmax": [58.302020050435644, 165.70667208542955, 42.75535080860497, 151.23770274042374], "sample_dt": 100.0}"#,
+        ),
+        (
+            333026,
+            0.13284314259137023,
+            r#"{"id": 333026, "kind": "regression", "dofs": 3, "p0": [-2.553936335857543, -1.9381504546010488, 0.4342003863447328], "v0": [0.0, 0.0, -0.622857413443121], "a0": [-17.291734169224018, -4.313489864997243, 0.0], "p1": [-2.5462681827803846, -1.951365769204701, 0.43420040701758333], "v1": [-0.39937736966440884, 0.0, 0.622857413443121], "a1": [0.0, 7.6689299979487995, 0.0], "vmax": [0.4657884176256105, 2.154460587632427, 0.622857413443121], "amax": [18.99696079828958, 15.29596845835939, 19.472501864018422], "jmax": [985.4062454883153, 968.8878986967159, 367.78277394397367], "sample_dt": 100.0}"#,
+        ),
+    ];
+    let mut traj = Trajectory::default();
+    for (id, expected, line) in cases {
+        let case: controller::otg::eval::Case = serde_json::from_str(line).unwrap();
+        let inp = case.input().unwrap();
+        calculate(&inp, &mut traj).unwrap();
+        let t = traj.duration();
+        assert!(
+            (t - expected).abs() <= 1e-9 * expected,
+            "case {id}: {t} instead of {expected}"
+        );
+        let fe = final_error(&traj, &inp);
+        assert!(
+            fe.p <= 1e-8 && fe.v <= 1e-8 && fe.a <= 1e-10,
+            "case {id}: {fe:?}"
+        );
+        let sm = sampled_max(&traj, &inp, 1e-4);
+        assert!(
+            sm.v <= 1.0 + 1e-9 && sm.a <= 1.0 + 1e-9 && sm.j <= 1.0 + 1e-9,
+            "case {id}: {sm:?}"
+        );
+    }
+}

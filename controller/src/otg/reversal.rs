@@ -26,6 +26,16 @@
 use super::family::Dof;
 use super::profile::{Profile, Pva};
 use super::roots::{Param, Roots, Shape, find_roots_piecewise};
+
+/// Nothing is known of the reversal family's shape: every piece is sampled, densely. On
+/// 1.85 M seeded random cases, 6 intervals missed the shortest common duration in 6 of them
+/// (up to 10 % longer), 32 in 2 (up to 24 %), 8 in 1, and 12 and 24 in none (the test
+/// `reversal_solves_at_blocked_durations_find_the_shortest_common_duration` keeps two). The
+/// path is rare: a joint whose components miss a candidate duration.
+const REVERSAL_SHAPE: Shape = Shape {
+    samples: 12,
+    ..Shape::UNKNOWN
+};
 use super::step1::{pos_tol, touch_tol};
 
 /// A member of the family: direction, branch and reversal acceleration (mirrored frame).
@@ -205,7 +215,7 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
             };
             let mut roots = Roots::default();
             // No monotone part is known: every piece is sampled.
-            find_roots_piecewise(&mut f, None, br, &Shape::UNKNOWN, tol, touch, &mut roots);
+            find_roots_piecewise(&mut f, None, br, &REVERSAL_SHAPE, tol, touch, &mut roots);
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,

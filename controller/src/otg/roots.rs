@@ -133,9 +133,12 @@ fn smoothstep(th: f64) -> f64 {
     th * th * (3.0 - 2.0 * th)
 }
 
-/// [`map`] at the sample θ = i / [`SAMPLES`], from a table (no cosine).
+/// [`map`] at the sample θ = i / n: for n = [`SAMPLES`], from a table.
 #[inline]
-fn sample(lo: f64, hi: f64, i: usize) -> Param {
+fn sample(lo: f64, hi: f64, i: usize, n: usize) -> Param {
+    if n != SAMPLES {
+        return map(lo, hi, i as f64 / n as f64);
+    }
     // smoothstep(i / 6) for i = 1, 2, 3 (8/108, 7/27, 1/2), and its mirror from hi for
     // i = 3, 4, 5: the exact values, which `map` at θ = i / 6 computes to within an ulp.
     const NEAR: [f64; 4] = [0.0, 8.0 / 108.0, 7.0 / 27.0, 0.5];
@@ -347,23 +350,28 @@ pub fn newton_between(
     lerp(x0, x1, newton_root(&mut g, 0.0, f0, 1.0, f1, tol))
 }
 
-/// Number of sampling intervals per piece.
-const SAMPLES: usize = 6;
+/// Number of sampling intervals per piece, by default.
+pub const SAMPLES: usize = 6;
+/// The most sampling intervals per piece.
+pub const MAX_SAMPLES: usize = 32;
 
 /// Finds the roots of f on [lo, hi] (f(x) = value), including touching roots where the
 /// minimum of |f| is within `touch_tol`. Appends x values to `out`.
 ///
-/// `f_lo`: f(lo) when the caller has it (the previous piece's end), saving one evaluation.
-/// Returns f(hi), for the next piece.
+/// `samples`: sampling intervals (2..=[`MAX_SAMPLES`]). `f_lo`: f(lo) when the caller has
+/// it (the previous piece's end), saving one evaluation. Returns f(hi), for the next piece.
+#[allow(clippy::too_many_arguments)]
 pub fn find_roots(
     f: &mut impl FnMut(Param) -> f64,
     lo: f64,
     hi: f64,
+    samples: usize,
     tol: f64,
     touch_tol: f64,
     out: &mut Roots,
     f_lo: Option<f64>,
 ) -> f64 {
+    let n = samples.clamp(2, MAX_SAMPLES);
     if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         let fl = f_lo.unwrap_or_else(|| f(Param::at(lo)));
         if hi == lo && fl.abs() <= touch_tol {
@@ -371,30 +379,26 @@ pub fn find_roots(
         }
         return if hi == lo { fl } else { f(Param::at(hi)) };
     }
-    let mut th = [0.0; SAMPLES + 1];
-    let mut gv = [0.0; SAMPLES + 1];
-    for i in 0..=SAMPLES {
-        th[i] = i as f64 / SAMPLES as f64;
+    let mut th = [0.0; MAX_SAMPLES + 1];
+    let mut gv = [0.0; MAX_SAMPLES + 1];
+    for i in 0..=n {
+        th[i] = i as f64 / n as f64;
         gv[i] = match (i, f_lo) {
             (0, Some(v)) => v,
-            _ => f(sample(lo, hi, i)),
+            _ => f(sample(lo, hi, i, n)),
         };
     }
     let mut g = |th: f64| f(map(lo, hi, th));
-    for i in 0..=SAMPLES {
+    for i in 0..=n {
         // A piece end is a profile boundary (a phase of zero length: the tail of a profile
         // whose first arc has just been passed, the 1 kHz re-plan case). Its residual is the
         // rounding of the absolute position, so it counts within the touch tolerance.
-        let lim = if i == 0 || i == SAMPLES {
-            touch_tol
-        } else {
-            tol
-        };
+        let lim = if i == 0 || i == n { touch_tol } else { tol };
         if gv[i].abs() <= lim {
             out.push(map(lo, hi, th[i]));
         }
     }
-    for i in 0..SAMPLES {
+    for i in 0..n {
         let (a, b, fa, fb) = (th[i], th[i + 1], gv[i], gv[i + 1]);
         if fa.is_nan() || fb.is_nan() || fa.abs() <= tol || fb.abs() <= tol {
             continue;
@@ -405,7 +409,7 @@ pub fn find_roots(
         }
     }
     // Touching roots: local minima of |g| among the samples (interior and at the ends).
-    for i in 0..=SAMPLES {
+    for i in 0..=n {
         let fi = gv[i];
         if fi.is_nan() || fi.abs() <= tol {
             continue;
@@ -415,7 +419,7 @@ pub fn find_roots(
         } else {
             f64::INFINITY * fi.signum()
         };
-        let right = if i < SAMPLES {
+        let right = if i < n {
             gv[i + 1]
         } else {
             f64::INFINITY * fi.signum()
@@ -427,7 +431,7 @@ pub fn find_roots(
         if !same || fi.abs() > left.abs() || fi.abs() > right.abs() {
             continue;
         }
-        if i == 0 || i == SAMPLES {
+        if i == 0 || i == n {
             // A minimum at a piece end: only an end root (within the touch tolerance, pushed
             // above) counts.
             continue;
@@ -444,7 +448,7 @@ pub fn find_roots(
             out,
         );
     }
-    gv[SAMPLES]
+    gv[n]
 }
 
 /// What the caller knows of f's shape between its breakpoints.
@@ -462,6 +466,8 @@ pub struct Shape {
     /// most one sign change count. Sampled, its interior gives a flood of roots of rounding
     /// noise (measured: 16 on a state on its final arc, which crowded out the arc itself).
     pub min_width: f64,
+    /// Sampling intervals of each piece that is sampled (see [`find_roots`]).
+    pub samples: usize,
 }
 
 impl Shape {
@@ -470,6 +476,7 @@ impl Shape {
         monotone_outside: (f64::NEG_INFINITY, f64::INFINITY),
         quadratic_outside: (f64::NEG_INFINITY, f64::INFINITY),
         min_width: 0.0,
+        samples: SAMPLES,
     };
 }
 
@@ -510,7 +517,16 @@ pub fn find_roots_piecewise(
             f_end = Some(fe);
             i = k;
         } else {
-            f_end = Some(find_roots(f, lo, hi, tol, touch_tol, out, f_end));
+            f_end = Some(find_roots(
+                f,
+                lo,
+                hi,
+                shape.samples,
+                tol,
+                touch_tol,
+                out,
+                f_end,
+            ));
             i += 1;
         }
     }
@@ -755,6 +771,7 @@ mod tests {
             monotone_outside: (-2.0, -2.0),
             quadratic_outside: (f64::NEG_INFINITY, f64::INFINITY),
             min_width: 0.0,
+            samples: SAMPLES,
         };
         let mut n = 0;
         let mut f = |x: Param| {

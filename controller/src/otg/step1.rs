@@ -16,7 +16,13 @@
 //! duration of an extremal profile (t3 = 0 or |v3| = vmax), as in Ruckig's step 1.
 
 use super::family::{Direct, Dof};
-use super::roots::{MAX_ROOTS, Param, Roots, Shape, find_roots, find_roots_piecewise};
+use super::roots::{MAX_ROOTS, Param, Roots, SAMPLES, Shape, find_roots, find_roots_piecewise};
+
+/// Sampling intervals per piece of the cruise family's middle region. Measured against 24
+/// and 32 on 1.85 M seeded random cases (1 to 10 joints, states at and near the limits,
+/// moves from 1e-8 to 3): the same minimum and synchronized durations in every case; 4
+/// saves a third of the middle region's evaluations over the 6 used before.
+const STEP1_SAMPLES: usize = 4;
 
 /// Capacity of one joint's component list.
 pub const MAX_COMPONENTS: usize = 16;
@@ -272,6 +278,7 @@ pub fn feasible(d: &Dof) -> Feasible {
             (d.s0 + sat(a0.max(0.0))).max(d.s1 + sat((-af).max(0.0))),
         ),
         min_width: 1e-15 * vmax,
+        samples: STEP1_SAMPLES,
     };
     let mut f = |v: Param| d.pd - memo.cruise(d, v).0;
     let mut fs = |v: Param| d.residual_slope(v);
@@ -376,7 +383,7 @@ pub fn feasible(d: &Dof) -> Feasible {
                 None => f64::NAN,
             };
             let mut r = Roots::default();
-            find_roots(&mut fd, lo, hi, tol, touch_direct, &mut r, None);
+            find_roots(&mut fd, lo, hi, SAMPLES, tol, touch_direct, &mut r, None);
             for &x in r.as_slice() {
                 let dir = Direct {
                     sigma,
