@@ -30,7 +30,7 @@
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::path::PathBuf;
 use std::process::{Command as Proc, Stdio};
-use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -174,6 +174,9 @@ struct Shared {
     self_test: AtomicBool,
     /// Set once warm-up is over: the self-test injections happen after it.
     warm: AtomicBool,
+    /// Scenario `Reset` commands sent: each moves the plant once within a controller run,
+    /// which the limit check must not take for a jump.
+    resets_sent: AtomicU64,
 }
 
 impl Shared {
@@ -215,6 +218,7 @@ fn state_thread(
     let mut last_fwd: Option<ArmState> = None;
     let mut last_holder: Option<(u64, u32)> = None;
     let mut injected = false;
+    let mut resets_seen = 0u64;
     let mut idle = 0u32;
     while !shared.stop.load(Ordering::Relaxed) {
         let Some(sample) = sub.receive()? else {
@@ -236,6 +240,14 @@ fn state_thread(
         r.order.observe(&s.header);
         if r.runs.last() != Some(&s.header.run_id) {
             r.runs.push(s.header.run_id);
+        }
+        // A Reset sent before this state was received: its jump comes within the command's
+        // acknowledgement timeout.
+        let resets = shared.resets_sent.load(Ordering::Acquire);
+        while resets_seen < resets {
+            resets_seen += 1;
+            r.limits
+                .expect_reset(s.t_nominal_ns + ACK_TIMEOUT.as_nanos() as u64);
         }
         r.limits.observe(&s);
         let free = NeedleHolder::Free.tag();
@@ -631,6 +643,7 @@ impl Driver {
     fn reset_dropped_needle(&mut self) {
         self.note("the needle was dropped: resetting the scenario");
         self.count("needle_resets");
+        self.shared.resets_sent.fetch_add(1, Ordering::Release);
         self.commands_sent += 1;
         if let Err(e) = self
             .commands
@@ -1977,9 +1990,10 @@ fn run() -> Result<bool> {
         "limits",
         st.limits.checked > 0 && st.limits.violations == 0,
         format!(
-            "{} states checked (p within limits, |v| <= vmax, |a| <= amax, continuity), {} resets, {} violations{}",
+            "{} states checked (p within limits, |v| <= vmax, |a| <= amax, continuity), {} resets, {} scenario resets, {} violations{}",
             st.limits.checked,
             st.limits.resets,
+            st.limits.scenario_resets,
             st.limits.violations,
             st.limits.first.as_ref().map_or(String::new(), |f| format!("; first: {f}"))
         ),

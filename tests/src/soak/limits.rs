@@ -6,7 +6,11 @@
 //! - continuity inside one controller run: between two received states `dt` apart (on the
 //!   ticks' nominal clock, so lost samples only widen `dt`), the position moves at most
 //!   `vmax·dt` and the velocity changes at most `amax·dt`. A new `run_id` is a controller
-//!   restart, which resets the plant: the first state of a run is a reset, not a jump.
+//!   restart, which resets the plant: the first state of a run is a reset, not a jump. A
+//!   scenario `Reset` command also moves the plant to the scenario's start within one run:
+//!   the soak announces each one it sends ([`LimitCheck::expect_reset`]), and the first
+//!   jump before the announced deadline counts as that reset (once; a second jump is a
+//!   violation).
 
 use shm_types::{ArmState, validate_arm_state};
 use sim_bridge::JointLimits;
@@ -25,6 +29,11 @@ pub struct LimitCheck {
     pub violations: u64,
     /// Controller runs seen (resets).
     pub resets: u64,
+    /// Announced scenario resets whose jump was seen.
+    pub scenario_resets: u64,
+    /// Announced scenario resets whose jump has not been seen yet, each with its deadline
+    /// on the ticks' nominal clock (ns).
+    pending_resets: Vec<u64>,
     /// The first violation, in words.
     pub first: Option<String>,
 }
@@ -40,8 +49,16 @@ impl LimitCheck {
             checked: 0,
             violations: 0,
             resets: 0,
+            scenario_resets: 0,
+            pending_resets: Vec::new(),
             first: None,
         }
+    }
+
+    /// Announces a scenario `Reset` sent now: one jump until `deadline_ns` (on the ticks'
+    /// nominal clock) is that reset, not a violation.
+    pub fn expect_reset(&mut self, deadline_ns: u64) {
+        self.pending_resets.push(deadline_ns);
     }
 
     /// Checks one state; returns the violation, if any.
@@ -98,6 +115,21 @@ impl LimitCheck {
             return Some(format!("tick {} after tick {}", s.tick, prev.tick));
         }
         let dt = s.t_nominal_ns.saturating_sub(prev.t_nominal_ns) as f64 * 1e-9;
+        // No jump, no violation.
+        let jump = self.jump(&prev, s, dt)?;
+        // An announced scenario reset moves the plant once: the oldest pending one whose
+        // deadline has not passed takes this jump.
+        self.pending_resets.retain(|&d| d >= s.t_nominal_ns);
+        if !self.pending_resets.is_empty() {
+            self.pending_resets.remove(0);
+            self.scenario_resets += 1;
+            return None;
+        }
+        Some(jump)
+    }
+
+    /// The first continuity violation between `prev` and `s`, `dt` apart, if any.
+    fn jump(&self, prev: &ArmState, s: &ArmState, dt: f64) -> Option<String> {
         for arm in 0..2 {
             let l = &self.limits[arm];
             let (a, b) = (&prev.arms[arm], &s.arms[arm]);
@@ -119,5 +151,63 @@ impl LimitCheck {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shm_types::{ArmTickState, Header, NeedleHolder, OperatingState};
+
+    fn limits() -> JointLimits {
+        JointLimits {
+            min: [-3.0; 5],
+            max: [3.0; 5],
+            vmax: [1.0; 5],
+            amax: [10.0; 5],
+            jmax: [100.0; 5],
+        }
+    }
+
+    /// A state of run 7 at tick `tick` (1 ms ticks) with the needle arm's t1 at `p`.
+    fn state(tick: u64, p: f64) -> ArmState {
+        let mut s = ArmState {
+            header: Header {
+                run_id: 7,
+                ..Header::default()
+            },
+            tick,
+            t_nominal_ns: tick * 1_000_000,
+            path_id: 0,
+            request_id: 0,
+            path_time_s: 0.0,
+            path_remaining_s: 0.0,
+            step: 0,
+            needle_holder: NeedleHolder::NeedleArm.tag(),
+            arms: [ArmTickState::default(); 2],
+        };
+        for a in s.arms.iter_mut() {
+            a.operating_state = OperatingState::Enabled.tag();
+        }
+        s.arms[0].setpoint_p[0] = p;
+        s
+    }
+
+    #[test]
+    fn an_announced_scenario_reset_takes_one_jump_before_its_deadline() {
+        let mut c = LimitCheck::new([limits(), limits()]);
+        assert_eq!(c.observe(&state(1, 0.0)), None);
+        assert_eq!(c.observe(&state(2, 0.0005)), None, "within vmax·dt");
+        assert!(
+            c.observe(&state(3, 0.5)).is_some(),
+            "a jump nobody announced"
+        );
+        c.expect_reset(10_000_000);
+        assert_eq!(c.observe(&state(4, 1.0)), None, "the announced reset");
+        assert_eq!(c.scenario_resets, 1);
+        assert!(c.observe(&state(5, 1.5)).is_some(), "a second jump");
+        c.expect_reset(5_000_000);
+        assert!(c.observe(&state(6, 0.0)).is_some(), "past the deadline");
+        assert_eq!((c.violations, c.scenario_resets), (3, 1));
     }
 }
