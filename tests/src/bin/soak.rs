@@ -60,6 +60,7 @@ use tests::soak::limits::LimitCheck;
 use tests::soak::load::BusyLoad;
 use tests::soak::resources::{Growth, fd_count, rss_kib, shm_usage};
 use tests::soak::seq::StreamOrder;
+use tests::soak::steal::{StealMeter, rt_thread_cpu};
 use tests::soak::verdict::Verdict;
 use tests::stack::{Daemon, bin, client, leftover_files, unique_instance, wait_for_heartbeat};
 
@@ -177,6 +178,8 @@ struct Shared {
     /// Scenario `Reset` commands sent: each moves the plant once within a controller run,
     /// which the limit check must not take for a jump.
     resets_sent: AtomicU64,
+    /// The running controller's pid (0 before it starts).
+    controller_pid: AtomicI32,
 }
 
 impl Shared {
@@ -396,6 +399,9 @@ struct Window {
     stamp_ns: u64,
     ticks: u64,
     missed: u64,
+    /// Ticks' worth of time the hypervisor stole from the loop's CPU since the previous
+    /// window (see `tests::soak::steal`).
+    stolen: u64,
 }
 
 /// What the monitor thread saw.
@@ -422,6 +428,7 @@ fn monitor_thread(
     let s_event = t.subscriber::<Event>(256)?;
     let s_command = t.subscriber::<Command>(32)?;
     let s_stats = t.subscriber::<LoopStats>(16)?;
+    let mut steal = StealMeter::new();
     let mut r = MonitorReport::default();
     let mut lost_one = false;
     while !shared.stop.load(Ordering::Relaxed) {
@@ -450,10 +457,13 @@ fn monitor_thread(
         while let Some(s) = s_stats.receive_copy()? {
             if validate_loop_stats(&s).is_ok() {
                 r.rt_flags = s.rt_flags;
+                let cpu = rt_thread_cpu(shared.controller_pid.load(Ordering::Relaxed));
+                let stolen_ns = steal.since_last(cpu);
                 r.windows.push(Window {
                     stamp_ns: s.header.stamp_ns,
                     ticks: s.window_ticks,
                     missed: s.window_missed,
+                    stolen: stolen_ns / s.nominal_period_ns.max(1),
                 });
             }
         }
@@ -1153,6 +1163,9 @@ impl Driver {
         self.controller = Daemon::spawn("controller", &self.instance, args, Some(&log))?;
         self.controller_pid
             .store(self.controller.pid(), Ordering::Relaxed);
+        self.shared
+            .controller_pid
+            .store(self.controller.pid(), Ordering::Relaxed);
         Ok(())
     }
 
@@ -1800,7 +1813,12 @@ fn run() -> Result<bool> {
         instance: instance.clone(),
         rt: a.rt,
         log_dir: a.log_dir.clone(),
-        controller_pid: Arc::new(AtomicI32::new(controller.pid())),
+        controller_pid: {
+            shared
+                .controller_pid
+                .store(controller.pid(), Ordering::Relaxed);
+            Arc::new(AtomicI32::new(controller.pid()))
+        },
         controller,
         planner,
         controller_starts: 1,
@@ -2029,21 +2047,29 @@ fn run() -> Result<bool> {
         d.excluded.iter().any(|&(a, b)| a0 <= b && a <= b0)
     };
     let kept: Vec<&Window> = mon.windows.iter().filter(|w| !excluded(w)).collect();
-    let (ticks, missed) = kept
-        .iter()
-        .fold((0u64, 0u64), |(t, m), w| (t + w.ticks, m + w.missed));
-    let share = if ticks > 0 {
-        missed as f64 / ticks as f64
-    } else {
-        1.0
+    let (ticks, missed, stolen, unexplained) = kept.iter().fold((0, 0, 0, 0), |(t, m, s, u), w| {
+        (
+            t + w.ticks,
+            m + w.missed,
+            s + w.stolen,
+            u + w.missed.saturating_sub(w.stolen),
+        )
+    });
+    let share = |n: u64| {
+        if ticks > 0 {
+            n as f64 / ticks as f64
+        } else {
+            1.0
+        }
     };
     v.check(
         "loop.missed_ticks",
-        ticks > 0 && share <= MISSED_BOUND,
+        ticks > 0 && share(unexplained) <= MISSED_BOUND,
         format!(
-            "{missed} missed of {ticks} ticks ({:.4}%, bound {:.2}%) over {} one-second windows; {} windows around injected stalls and start-ups left out",
-            share * 100.0,
+            "{unexplained} missed of {ticks} ticks ({:.4}%, bound {:.2}%) beyond the hypervisor's steal on the loop's CPU; {missed} missed in all ({:.4}%), {stolen} ticks' worth stolen; over {} one-second windows; {} windows around injected stalls and start-ups left out",
+            share(unexplained) * 100.0,
             MISSED_BOUND * 100.0,
+            share(missed) * 100.0,
             kept.len(),
             mon.windows.len() - kept.len()
         ),
@@ -2168,7 +2194,7 @@ fn run() -> Result<bool> {
             "command_ack": pct(&d.h_ack),
             "arm_state_delivery": pct(&st.delivery),
         },
-        "loop": {"ticks": ticks, "missed": missed, "windows": kept.len()},
+        "loop": {"ticks": ticks, "missed": missed, "stolen": stolen, "missed_beyond_steal": unexplained, "windows": kept.len()},
         "resources": {
             "rss_kib": {"controller": growth_json(&d.rss[0]), "planner": growth_json(&d.rss[1])},
             "fds": {"controller": growth_json(&d.fds[0]), "planner": growth_json(&d.fds[1])},

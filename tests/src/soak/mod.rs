@@ -7,10 +7,12 @@
 //! - [`resources`]: resident memory and file descriptors of a process, the instance's shared
 //!   memory files, and a baseline-and-growth tracker.
 //! - [`load`]: one busy, lowest-priority thread per core.
+//! - [`steal`]: hypervisor steal time on the control loop's CPU.
 //! - [`verdict`]: named pass/fail checks and their JSON.
 
 pub mod limits;
 pub mod load;
 pub mod resources;
 pub mod seq;
+pub mod steal;
 pub mod verdict;
