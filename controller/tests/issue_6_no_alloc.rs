@@ -10,7 +10,6 @@ mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use common::*;
 use shm_types::{ArmState, CommandKind, Event, EventKind, Instance, Transport, TransportOptions};
@@ -18,31 +17,42 @@ use sim_bridge::plant::KinematicPlantConfig;
 
 struct Counting;
 
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-/// Allocations (not frees) inside the window, to pin iceoryx2's per-loan allocation.
-static ALLOCS_ONLY: AtomicU64 = AtomicU64::new(0);
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    /// Allocations, frees and reallocations of this thread inside its windows. Per thread:
+    /// a global counter also counted the other test's window when both ran at once (seen
+    /// failing once in a full `cargo test`).
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+    /// Allocations (not frees) inside the window, to pin iceoryx2's per-loan allocation.
+    static ALLOCS_ONLY: Cell<u64> = const { Cell::new(0) };
+}
+
+fn bump(c: &'static std::thread::LocalKey<Cell<u64>>) {
+    let _ = c.try_with(|c| c.set(c.get() + 1));
+}
+
+fn get(c: &'static std::thread::LocalKey<Cell<u64>>) -> u64 {
+    c.with(|c| c.get())
 }
 
 // SAFETY: delegates to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-            ALLOCS_ONLY.fetch_add(1, Ordering::Relaxed);
+            bump(&ALLOCS);
+            bump(&ALLOCS_ONLY);
         }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            bump(&ALLOCS);
         }
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
         if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            bump(&ALLOCS);
         }
         unsafe { System.realloc(ptr, layout, new) }
     }
@@ -52,11 +62,11 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn counted<R>(f: impl FnOnce() -> R) -> (R, u64) {
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = get(&ALLOCS);
     COUNTING.with(|c| c.set(true));
     let r = f();
     COUNTING.with(|c| c.set(false));
-    (r, ALLOCS.load(Ordering::Relaxed) - before)
+    (r, get(&ALLOCS) - before)
 }
 
 #[test]
@@ -84,8 +94,8 @@ fn the_control_tick_allocates_nothing() {
     let mut tick = |core: &mut controller::core::ControllerCore, k: u64| {
         core.step(1e-3, k, k * 1_000_000);
         let sp = *core.executor().setpoint();
-        let before = ALLOCS_ONLY.load(Ordering::Relaxed);
-        let (a_before, _) = (ALLOCS.load(Ordering::Relaxed), ());
+        let before = get(&ALLOCS_ONLY);
+        let (a_before, _) = (get(&ALLOCS), ());
         state
             .publish_with(|s| {
                 s.tick = k;
@@ -105,9 +115,9 @@ fn the_control_tick_allocates_nothing() {
             published.set(published.get() + 1);
         });
         // Take the publishing's own (alloc + free) pairs out of the tick's count.
-        publish_allocs.set(publish_allocs.get() + ALLOCS_ONLY.load(Ordering::Relaxed) - before);
-        let pub_ops = ALLOCS.load(Ordering::Relaxed) - a_before;
-        ALLOCS.fetch_sub(pub_ops, Ordering::Relaxed);
+        publish_allocs.set(publish_allocs.get() + get(&ALLOCS_ONLY) - before);
+        let pub_ops = get(&ALLOCS) - a_before;
+        ALLOCS.with(|c| c.set(c.get() - pub_ops));
         rec.record(k * 1_000_000, 20_000, 1_000, 0);
     };
     // Warm-up outside the window (first connections, lazy statics): a state and an event.

@@ -381,10 +381,18 @@ fn a_state_on_its_final_arc_with_a_stop_velocity_of_rounding_size_follows_the_ar
 /// seeded random campaigns (1.85 M cases): with 6 samples per piece of the reversal solve,
 /// 939730 came out 10 % longer (a 0.915 s reversal missed at 0.831 s); with 32, 333026 came
 /// out 24 % longer. The expected durations are the shortest found by any of 7 sampling
-/// configurations; every joint's profile is checked at them.
+/// configurations; every joint's profile is checked at them. 940985 (Ruckig's duration) has
+/// a joint cruising at −vmax 8.7e-9 from its target: a root 2.3e-16 from the range end, which
+/// sorting by rounded value put on the wrong side of it (`Roots::sort`), and the calculation
+/// returned a trajectory 3040 times over vmax.
 #[test]
 fn reversal_solves_at_blocked_durations_find_the_shortest_common_duration() {
     let cases = [
+        (
+            940985,
+            1.8777943628335378,
+            r#"{"id": 940985, "kind": "regression", "dofs": 3, "p0": [-1.6307247492555512, -1.3834075284625522, -2.361600337527433], "v0": [-4.1181406459593335, -2.1377881896034023, -4.2620821893565415], "a0": [-5.761832888902159, 0.0, 0.0], "p1": [1.1099241943324265, -1.6582657915924486, -2.361600346220921], "v1": [4.287965952424886, 1.4416689169542265, -4.2620821893565415], "a1": [7.614874479435671, 0.0, 0.0], "vmax": [4.292258210635522, 2.375320210670447, 4.2620821893565415], "amax": [15.825580937100984, 3.1717272241346475, 9.179887549961467], "jmax": [783.7599058148907, 830.2302141648746, 888.8696724269644], "sample_dt": 100.0}"#,
+        ),
         (
             939730,
             0.8309574042704924,

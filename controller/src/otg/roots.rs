@@ -29,6 +29,18 @@ impl Param {
     pub fn x(&self) -> f64 {
         self.base + self.off
     }
+
+    /// Whether `self` lies below `other`, exactly: values that round to the same double (a
+    /// root a fraction of an ulp from its breakpoint) are ordered by their offsets. (Equal
+    /// rounded values have bases so close that their difference is exact.)
+    #[inline]
+    pub fn below(&self, other: &Param) -> bool {
+        let (x, y) = (self.x(), other.x());
+        if x != y {
+            return x < y;
+        }
+        (self.base - other.base) + (self.off - other.off) < 0.0
+    }
 }
 
 /// Capacity of a root list.
@@ -68,11 +80,16 @@ impl Roots {
         &self.x[..self.n]
     }
 
-    /// Sorts ascending (insertion sort: n is tiny).
+    /// Sorts ascending, exactly ([`Param::below`]; insertion sort: n is tiny).
+    ///
+    /// By rounded value alone, a range end and a root 2.3e-16 from it (a joint cruising at
+    /// vmax 8.7e-9 from its target) could come out in either order, and the sign of f
+    /// beside them was then taken from the wrong one: a feasible component where there was
+    /// none, and a trajectory 37 rad off its target (random case 940985).
     pub fn sort(&mut self) {
         for i in 1..self.n {
             let mut k = i;
-            while k > 0 && self.x[k - 1].x() > self.x[k].x() {
+            while k > 0 && self.x[k].below(&self.x[k - 1]) {
                 self.x.swap(k - 1, k);
                 k -= 1;
             }
