@@ -52,7 +52,10 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                 };
                 // H = v3·(T − G(v3)), and the component's ends are where G is t_lo and
                 // t_hi: its end values need no evaluation (except at v3 = 0, where G is
-                // infinite and H is the distance residual of the wait).
+                // infinite and H is the distance residual of the wait). At a cusp root,
+                // accepted with a residual up to `cusp_tol`, the true H differs from this
+                // by that residual; a sign it flips only puts the root on that end, within
+                // the same tolerance (the 2.1 M random cases end within 1e-8).
                 let (g_lo, g_hi) = if positive {
                     (c.t_hi, c.t_lo)
                 } else {
