@@ -99,15 +99,23 @@ impl Dof {
         (d.dist + a.dist, d.dur + a.dur)
     }
 
+    /// The slopes dP/dv3 and dT/dv3 of the cruise family with t3 = 0, from its departure `d`
+    /// and arrival `a` at v3 (the transfers' analytic slopes).
+    #[inline]
+    pub fn cruise_slopes(&self, d: &Transfer, a: &Transfer) -> (f64, f64) {
+        let (p0, t0) = transfer_slope(d, self.start.v, self.start.a, &self.lim);
+        let (p1, t1) = transfer_slope(a, self.target.v, -self.target.a, &self.lim);
+        (p0 + p1, t0 + t1)
+    }
+
     /// The distance residual pd − P(v3) of the cruise family with t3 = 0, with its slope in
-    /// v3 (from the transfers' analytic slopes).
+    /// v3.
     #[inline]
     pub fn residual_slope(&self, v3: Param) -> (f64, f64) {
         let d = self.dep(v3);
         let a = self.arr(v3);
-        let (s0, _) = transfer_slope(&d, self.start.v, self.start.a, &self.lim);
-        let (s1, _) = transfer_slope(&a, self.target.v, -self.target.a, &self.lim);
-        (self.pd - (d.dist + a.dist), -(s0 + s1))
+        let (dp, _) = self.cruise_slopes(&d, &a);
+        (self.pd - (d.dist + a.dist), -dp)
     }
 
     /// Pushes the cruise-family profile made of the transfers `d` (departure) and `a`

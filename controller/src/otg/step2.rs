@@ -14,7 +14,7 @@ use super::family::Dof;
 use super::profile::Profile;
 use super::roots::{Param, newton_between};
 use super::step1::{Component, Kind, pos_tol};
-use super::transfer::{Transfer, transfer_slope};
+use super::transfer::Transfer;
 
 /// Appends to `prof` the profile of component `c` with duration `t` (relative to the start
 /// of `d`). Returns false only on an internal construction failure.
@@ -44,10 +44,9 @@ pub fn build(d: &Dof, c: &Component, t: f64, prof: &mut Profile) -> bool {
                 let mut h = |v: Param| {
                     let (dep, arr) = (d.dep(v), d.arr(v));
                     seen.push(v, dep, arr);
-                    let (dp0, dt0) = transfer_slope(&dep, d.start.v, d.start.a, &d.lim);
-                    let (dp1, dt1) = transfer_slope(&arr, d.target.v, -d.target.a, &d.lim);
+                    let (dp, dt) = d.cruise_slopes(&dep, &arr);
                     let rest = t - dep.dur - arr.dur;
-                    let slope = dp0 + dp1 + rest - v.x() * (dt0 + dt1);
+                    let slope = dp + rest - v.x() * dt;
                     (dep.dist + arr.dist + v.x() * rest - d.pd, slope)
                 };
                 // H = v3·(T − G(v3)), and the component's ends are where G is t_lo and

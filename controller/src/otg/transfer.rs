@@ -111,8 +111,9 @@ pub fn transfer_du(v0: f64, a0: f64, du: f64, lim: &TransferLimits) -> Transfer 
 pub fn transfer_slope(tr: &Transfer, v0: f64, a0: f64, lim: &TransferLimits) -> (f64, f64) {
     let sigma = if tr.j >= 0.0 { 1.0 } else { -1.0 };
     let [ta, tc, tb] = tr.t;
-    // Phase-length slopes: saturated, only the coast grows, by (J·du)/(J·A); otherwise the
-    // peak a_p = √(J·|du| + ap0²) moves both jerk phases by 1/(2·a_p).
+    // Phase-length slopes per unit of du: saturated, only the coast grows, by 1/A; otherwise
+    // the peak a_p = √(J·|du| + ap0²) lengthens each jerk phase by 1/(2·a_p) (the first one
+    // only while it has a length).
     let (dta, dtc, dtb) = if tc > 0.0 {
         (0.0, sigma / lim.a, 0.0)
     } else {
