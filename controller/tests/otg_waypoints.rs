@@ -3,8 +3,9 @@
 //! generator's own bookkeeping:
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
 //!   segment). The issue's target is ≤ 0.8×; with the world's δ = 0.002 it is NOT met (see
-//!   docs/otg.md): the assertion below is the measured regression bound (median ≤ 1.05,
-//!   max ≤ 1.2), and the figures are printed;
+//!   docs/otg.md): the assertion below is the measured regression bound (median ≤ 1.0,
+//!   max ≤ 1.1), and the figures are printed. Every plan is at most as long as stopping at
+//!   every waypoint under its own (reserve-scaled) limits;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
 //! - final state exact; brake at random times stays in the corridor and the limits, rests
@@ -51,6 +52,11 @@ fn unit(v: &mut [f64; 5]) {
 /// A random polyline: segment lengths 0.05–0.5 (before per-joint scaling), each turn
 /// 10°–120° from the previous direction in the generation space.
 fn polyline(seed: u64) -> WaypointInput {
+    polyline_with(seed, 0.05, 0.5)
+}
+
+/// The same with segment lengths in `[shortest, longest)`.
+fn polyline_with(seed: u64, shortest: f64, longest: f64) -> WaypointInput {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let count = rng.random_range(5..=40);
     let mut inp = WaypointInput {
@@ -74,7 +80,7 @@ fn polyline(seed: u64) -> WaypointInput {
         for k in 0..5 {
             inp.waypoints[i][k] = p[k] * SCALE[k];
         }
-        let len = rng.random_range(0.05..0.5);
+        let len = rng.random_range(shortest..longest);
         for k in 0..5 {
             p[k] += len * d[k];
         }
@@ -104,10 +110,15 @@ fn plan(inp: &WaypointInput) -> Box<WaypointTrajectory> {
 }
 
 fn stop_at_every_waypoint(inp: &WaypointInput) -> f64 {
+    stop_at_every_waypoint_scaled(inp, 1.0)
+}
+
+/// The same with acceleration and jerk limits scaled by `alpha` (velocity at full vmax).
+fn stop_at_every_waypoint_scaled(inp: &WaypointInput, alpha: f64) -> f64 {
     let lim = JointLimits {
         vmax: pad(&VMAX),
-        amax: pad(&AMAX),
-        jmax: pad(&JMAX),
+        amax: pad(&AMAX.map(|a| alpha * a)),
+        jmax: pad(&JMAX.map(|j| alpha * j)),
     };
     (0..inp.count - 1)
         .map(|i| {
@@ -169,6 +180,14 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         stops += s;
         let base = stop_at_every_waypoint(&inp);
         ratios.push(traj.duration() / base);
+        // Rest at every corner is one of the choices the corner speeds are chosen from, so
+        // the plan is never slower than stopping at every waypoint under its own limits.
+        let own = stop_at_every_waypoint_scaled(&inp, 1.0 - inp.brake_reserve);
+        assert!(
+            traj.duration() <= own * (1.0 + 1e-12),
+            "seed {seed}: {} slower than stopping everywhere ({own})",
+            traj.duration()
+        );
         assert!(traj.max_deviation() <= DELTA, "reported deviation");
         // Limits at 1 kHz.
         let mut lc = LimitCheck::new();
@@ -210,9 +229,46 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         "duration ratio to stop-at-every-waypoint: median {med:.3}, max {max:.3}; \
          max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners"
     );
-    // Regression bound of the measured figures (median 1.011, max 1.135 with the default
+    // Regression bound of the measured figures (median 0.985, max 1.085 with the default
     // 20 % brake reserve); the issue's 0.8 target is not met at this δ (docs/otg.md).
-    assert!(med <= 1.05 && max <= 1.2, "ratio median {med}, max {max}");
+    assert!(med <= 1.0 && max <= 1.1, "ratio median {med}, max {max}");
+}
+
+/// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,
+/// braking reserves and segment lengths. Prints only (`cargo test --release -p controller
+/// --test otg_waypoints -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn duration_ratio_sweep() {
+    let cases = [
+        ((0.05, 0.5), &[0.002, 0.005, 0.01, 0.02, 0.2][..]),
+        ((0.02, 0.2), &[0.002][..]),
+        ((0.01, 0.1), &[0.002][..]),
+    ];
+    for ((shortest, longest), deltas) in cases {
+        for &delta in deltas {
+            for reserve in [0.2, 0.1, 0.01] {
+                let mut ratios = Vec::new();
+                let (mut corners, mut stops) = (0, 0);
+                for seed in 0..24 {
+                    let mut inp = polyline_with(seed, shortest, longest);
+                    inp.delta = delta;
+                    inp.brake_reserve = reserve;
+                    let traj = plan(&inp);
+                    let (c, s) = traj.corner_counts();
+                    corners += c;
+                    stops += s;
+                    ratios.push(traj.duration() / stop_at_every_waypoint(&inp));
+                }
+                let max = ratios.iter().cloned().fold(0.0, f64::max);
+                let med = median(&mut ratios);
+                eprintln!(
+                    "segments {shortest}-{longest}, delta {delta}, reserve {reserve}: \
+                     median {med:.3}, max {max:.3}, {stops} stops at {corners} corners"
+                );
+            }
+        }
+    }
 }
 
 #[test]

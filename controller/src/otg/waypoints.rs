@@ -11,11 +11,16 @@
 //!   velocity goes from `v·e_in` to `v·e_out` with a jerk-limited blend fraction
 //!   ([`super::blend`]). Only blends deviate from the polyline.
 //!
-//! Corner speeds are the largest that (1) keep every joint within vmax on both segments,
-//! (2) keep the blend's corridor deviation bound within δ (bisection on a verified bound),
-//! (3) leave each segment long enough for its line piece to change speed monotonically.
-//! A corner that cannot be passed at any positive speed (for example an exact reversal on
-//! a very short segment) gets speed 0: the path stops exactly on that waypoint.
+//! **Corner speeds.** Each corner's largest speed (1) keeps every joint within vmax on both
+//! segments, (2) keeps the blend's corridor deviation bound within δ (bisection on a
+//! verified bound) and (3) lets the blend use at most half of each segment. Its candidates
+//! are fractions of that speed, rest, and the speeds left after shrinking the faster end of
+//! every segment too short for a monotone speed change. A shortest path over the chain of
+//! corners then picks the candidates with the least total duration, so the plan is never
+//! slower than stopping at every waypoint under the same limits. At a tight corridor a
+//! blend at its largest speed can take longer than a stop (the blend coasts at that low
+//! speed while a stop lets both line pieces accelerate from the waypoint); such a corner
+//! stops, exactly on its waypoint.
 //!
 //! **Corridor norm.** The deviation of a joint position q from the polyline is the weighted
 //! joint-space distance `min over polyline points p of sqrt(Σ_k (w_k (q_k − p_k))²)` with the
@@ -28,8 +33,9 @@
 //! [`super::path_timer::PathTimer`] brake along the path by time-scaling within the limits.
 //!
 //! # Performance
-//! Planning allocates nothing; its cost is dominated by the corner-speed bisection (see
-//! docs/otg.md for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
+//! Planning allocates nothing; its cost is dominated by the line pieces of the corner-speed
+//! choice (up to 25 one-joint calculations per segment) and the bisection (see docs/otg.md
+//! for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
 
 use super::blend::{CornerGeometry, deviation_bound, fraction_profile};
@@ -48,6 +54,11 @@ const SPEED_BISECTIONS: usize = 40;
 const SHRINK: f64 = 0.97;
 /// Passes of the shrinking loop before the remaining offending corners are set to rest.
 const SHRINK_PASSES: usize = 400;
+/// Candidate corner speeds besides the shrunk one, as fractions of the largest the corner
+/// allows; the last is rest.
+const FRACTIONS: [f64; CANDIDATES - 1] = [1.0, 0.7, 0.4, 0.0];
+/// Number of candidate speeds per corner.
+const CANDIDATES: usize = 5;
 
 /// The weighted distance `sqrt(Σ (w_k Δq_k)²)` of `q` to the polyline through `waypoints`
 /// (every segment, ends included): the norm of the corridor. For checking an executed
@@ -233,11 +244,145 @@ impl Corner {
         }
         0.5 * v * transfer_time(1.0, self.a0 / v, self.j0 / v)
     }
+    /// Duration of the blend at speed `v` (none at rest or without a turn).
+    fn blend_time(&self, v: f64) -> f64 {
+        if v > 0.0 && self.a0.is_finite() {
+            self.phi(v).duration()
+        } else {
+            0.0
+        }
+    }
     fn deviation(&self, v: f64) -> f64 {
         if v <= 0.0 || !self.a0.is_finite() {
             return 0.0;
         }
         deviation_bound(&self.geom, v, &self.phi(v))
+    }
+}
+
+/// The chain of segments and corners whose speeds are chosen together.
+struct ChainInput<'a> {
+    nseg: usize,
+    len: &'a [f64; MAX_WAYPOINTS],
+    /// Scalar (v, a, j) limits per segment.
+    slim: &'a [[f64; 3]; MAX_WAYPOINTS],
+    corner: &'a [Corner; MAX_WAYPOINTS],
+    /// Candidate speeds per corner (0 is rest; duplicates are skipped).
+    cand: &'a [[f64; CANDIDATES]; MAX_WAYPOINTS],
+}
+
+impl ChainInput<'_> {
+    /// Lengths the blends at either end take from segment `i` at entry speed `va` and exit
+    /// speed `vb`.
+    fn half_lengths(&self, i: usize, va: f64, vb: f64) -> (f64, f64) {
+        let ha = if i > 0 {
+            self.corner[i - 1].half_length(va)
+        } else {
+            0.0
+        };
+        let hb = if i + 1 < self.nseg {
+            self.corner[i].half_length(vb)
+        } else {
+            0.0
+        };
+        (ha, hb)
+    }
+
+    /// The line piece of segment `i` from speed `va` to `vb`, or `None` when the segment is
+    /// too short for a monotone speed change between its blends (it would leave the
+    /// segment).
+    fn line(
+        &self,
+        i: usize,
+        va: f64,
+        vb: f64,
+        one: &mut Trajectory,
+    ) -> Result<Option<Profile>, OtgError> {
+        let (ha, hb) = self.half_lengths(i, va, vb);
+        let len = self.len[i];
+        let rem = len - ha - hb;
+        let [vmax, amax, jmax] = self.slim[i];
+        if rem < 0.0 || min_distance(va, vb, amax, jmax) * (1.0 + 1e-9) > rem * (1.0 - 1e-12) {
+            return Ok(None);
+        }
+        let mut inp = Input {
+            dofs: 1,
+            ..Input::default()
+        };
+        inp.current.velocity[0] = va;
+        inp.target.position[0] = rem;
+        inp.target.velocity[0] = vb;
+        inp.limits.max_velocity[0] = vmax;
+        inp.limits.max_acceleration[0] = amax;
+        inp.limits.max_jerk[0] = jmax;
+        calculate(&inp, one)?;
+        let prof = *one.profile(0);
+        let (lo, hi) = prof.position_range();
+        let tol = 1e-9 * len.max(1e-3);
+        Ok((lo >= -tol && hi <= rem + tol).then_some(prof))
+    }
+
+    /// Duration of segment `i`'s line piece, infinite when infeasible.
+    fn line_time(&self, i: usize, va: f64, vb: f64, one: &mut Trajectory) -> Result<f64, OtgError> {
+        Ok(self
+            .line(i, va, vb, one)?
+            .map_or(f64::INFINITY, |p| p.duration()))
+    }
+
+    /// Sets `speed` to the candidates with the shortest total duration (line pieces plus
+    /// blends): dynamic programming over the corners, one state per candidate. Rest at
+    /// every corner is always feasible, so a choice always exists.
+    fn choose(
+        &self,
+        speed: &mut [f64; MAX_WAYPOINTS],
+        one: &mut Trajectory,
+    ) -> Result<(), OtgError> {
+        let corners = self.nseg.saturating_sub(1);
+        if corners == 0 {
+            return Ok(());
+        }
+        let mut best = [[f64::INFINITY; CANDIDATES]; MAX_WAYPOINTS];
+        let mut from = [[0u8; CANDIDATES]; MAX_WAYPOINTS];
+        for c in 0..corners {
+            for m in 0..CANDIDATES {
+                let v = self.cand[c][m];
+                if self.cand[c][..m].contains(&v) {
+                    continue;
+                }
+                let blend = self.corner[c].blend_time(v);
+                if c == 0 {
+                    best[0][m] = self.line_time(0, 0.0, v, one)? + blend;
+                    continue;
+                }
+                for p in 0..CANDIDATES {
+                    let prev = best[c - 1][p];
+                    if !prev.is_finite() {
+                        continue;
+                    }
+                    let total = prev + self.line_time(c, self.cand[c - 1][p], v, one)? + blend;
+                    if total < best[c][m] {
+                        best[c][m] = total;
+                        from[c][m] = p as u8;
+                    }
+                }
+            }
+        }
+        let last = corners - 1;
+        let (mut pick, mut total) = (CANDIDATES - 1, f64::INFINITY);
+        for m in 0..CANDIDATES {
+            if best[last][m].is_finite() {
+                let t =
+                    best[last][m] + self.line_time(self.nseg - 1, self.cand[last][m], 0.0, one)?;
+                if t < total {
+                    (pick, total) = (m, t);
+                }
+            }
+        }
+        for c in (0..corners).rev() {
+            speed[c] = self.cand[c][pick];
+            pick = from[c][pick] as usize;
+        }
+        Ok(())
     }
 }
 
@@ -445,8 +590,11 @@ impl WaypointTrajectory {
                 lo
             };
         }
-        // Make every segment long enough for its line piece; re-check the deviation of the
-        // final speeds (the bisection's monotonicity is not relied on).
+        let vmax_corner = speed;
+        let mut one = Trajectory::default();
+        // First, a feasible choice close to the largest speeds: make every segment long
+        // enough for its line piece, and re-check the deviation of the final speeds (the
+        // bisection's monotonicity is not relied on).
         loop {
             let mut changed = false;
             for pass in 0..=SHRINK_PASSES {
@@ -493,48 +641,51 @@ impl WaypointTrajectory {
                 break;
             }
         }
+        // Choose every corner's speed among candidates (fractions of its largest speed, and
+        // rest) to minimize the total duration: a shortest path over the chain of corners.
+        let mut cand = [[0.0; CANDIDATES]; MAX_WAYPOINTS];
+        for c in 0..out.corners {
+            cand[c][0] = speed[c];
+            for (m, f) in FRACTIONS.iter().enumerate() {
+                let v = f * vmax_corner[c];
+                cand[c][m + 1] = if v > 0.0 && corner[c].deviation(v) <= input.delta {
+                    v
+                } else {
+                    0.0
+                };
+            }
+        }
+        let chain = ChainInput {
+            nseg,
+            len: &len,
+            slim: &slim,
+            corner: &corner,
+            cand: &cand,
+        };
+        chain.choose(&mut speed, &mut one)?;
         // Build the pieces.
         let mut t = 0.0;
-        let mut one = Trajectory::default();
         for i in 0..nseg {
             let va = if i > 0 { speed[i - 1] } else { 0.0 };
             let vb = if i + 1 < nseg { speed[i] } else { 0.0 };
-            let ha = if i > 0 {
-                corner[i - 1].half_length(va)
-            } else {
-                0.0
+            let chain = ChainInput {
+                nseg,
+                len: &len,
+                slim: &slim,
+                corner: &corner,
+                cand: &cand,
             };
-            let hb = if i + 1 < nseg {
-                corner[i].half_length(vb)
-            } else {
-                0.0
-            };
-            let rem = (len[i] - ha - hb).max(0.0);
+            let (ha, hb) = chain.half_lengths(i, va, vb);
             let e = dir[i];
             let mut start = input.waypoints[pts[i]];
             for k in 0..dofs {
                 start[k] += ha * e[k];
             }
-            let mut inp = Input {
-                dofs: 1,
-                ..Input::default()
-            };
-            inp.current.velocity[0] = va;
-            inp.target.position[0] = rem;
-            inp.target.velocity[0] = vb;
-            inp.limits.max_velocity[0] = slim[i][0];
-            inp.limits.max_acceleration[0] = slim[i][1];
-            inp.limits.max_jerk[0] = slim[i][2];
-            calculate(&inp, &mut one)?;
-            let prof = *one.profile(0);
-            let (lo, hi) = prof.position_range();
-            let tol = 1e-9 * len[i].max(1e-3);
-            if lo < -tol || hi > rem + tol {
-                return Err(OtgError::Internal {
-                    joint: i,
-                    what: "line piece leaves its segment",
-                });
-            }
+            // The chosen speeds were feasible when they were chosen: the same calculation.
+            let prof = chain.line(i, va, vb, &mut one)?.ok_or(OtgError::Internal {
+                joint: i,
+                what: "line piece leaves its segment",
+            })?;
             let pk = profile_peaks(&prof);
             for k in 0..dofs {
                 for (m, peak) in out.peak.iter_mut().enumerate() {
