@@ -187,10 +187,10 @@ fn a_waypoint_plan_its_evaluation_and_a_path_brake_do_not_allocate() {
         timer.rest_point(&traj, &mut rest);
         traj.at_time(i as f64 * 0.002, &mut st);
         if i == 1500 {
-            timer.brake();
+            timer.brake(&traj);
         }
     }
-    timer.resume();
+    timer.resume(&traj);
     for _ in 0..2000 {
         st = timer.advance(&traj, 0.001);
     }

@@ -109,17 +109,16 @@ fn plan(inp: &WaypointInput) -> Box<WaypointTrajectory> {
     t
 }
 
-fn stop_at_every_waypoint(inp: &WaypointInput) -> f64 {
-    stop_at_every_waypoint_scaled(inp, 1.0)
+fn joint_limits() -> JointLimits {
+    JointLimits {
+        vmax: pad(&VMAX),
+        amax: pad(&AMAX),
+        jmax: pad(&JMAX),
+    }
 }
 
-/// The same with acceleration and jerk limits scaled by `alpha` (velocity at full vmax).
-fn stop_at_every_waypoint_scaled(inp: &WaypointInput, alpha: f64) -> f64 {
-    let lim = JointLimits {
-        vmax: pad(&VMAX),
-        amax: pad(&AMAX.map(|a| alpha * a)),
-        jmax: pad(&JMAX.map(|j| alpha * j)),
-    };
+fn stop_at_every_waypoint(inp: &WaypointInput) -> f64 {
+    let lim = joint_limits();
     (0..inp.count - 1)
         .map(|i| {
             Line::new(DOFS, &inp.waypoints[i], &inp.waypoints[i + 1], &lim)
@@ -180,12 +179,12 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         stops += s;
         let base = stop_at_every_waypoint(&inp);
         ratios.push(traj.duration() / base);
-        // Rest at every corner is one of the choices the corner speeds are chosen from, so
-        // the plan is never slower than stopping at every waypoint under its own limits.
-        let own = stop_at_every_waypoint_scaled(&inp, 1.0 - inp.brake_reserve);
+        // Rest at every corner is one of the choices the corner speeds are chosen from, and
+        // line pieces from rest to rest keep no reserve, so the plan is never slower than
+        // stopping at every waypoint.
         assert!(
-            traj.duration() <= own * (1.0 + 1e-12),
-            "seed {seed}: {} slower than stopping everywhere ({own})",
+            traj.duration() <= base * (1.0 + 1e-12),
+            "seed {seed}: {} slower than stopping everywhere ({base})",
             traj.duration()
         );
         assert!(traj.max_deviation() <= DELTA, "reported deviation");
@@ -274,7 +273,7 @@ fn duration_ratio_sweep() {
 #[test]
 fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes() {
     let mut rng = ChaCha8Rng::seed_from_u64(99);
-    for seed in 100..116 {
+    for seed in 100..140 {
         let inp = polyline(seed);
         let traj = plan(&inp);
         let mut timer = PathTimer::new(&traj);
@@ -289,7 +288,7 @@ fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes
         }
         let mut predicted = [0.0; MAX_DOFS];
         timer.rest_point(&traj, &mut predicted);
-        timer.brake();
+        timer.brake(&traj);
         let mut guard = 0;
         while !timer.is_at_rest() {
             st = timer.advance(&traj, DT);
@@ -310,18 +309,18 @@ fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes
             st = timer.advance(&traj, DT);
             lc.push(&st);
         }
-        timer.resume();
+        timer.resume(&traj);
         // Brake once more during the resume, then resume again.
         for _ in 0..rng.random_range(1..400) {
             st = timer.advance(&traj, DT);
             lc.push(&st);
         }
-        timer.brake();
+        timer.brake(&traj);
         for _ in 0..rng.random_range(1..600) {
             st = timer.advance(&traj, DT);
             lc.push(&st);
         }
-        timer.resume();
+        timer.resume(&traj);
         let mut guard = 0;
         while !timer.is_finished() {
             st = timer.advance(&traj, DT);
@@ -331,11 +330,87 @@ fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes
             assert!(guard < 200_000, "resume never finishes");
         }
         assert_eq!(timer.phase(), PathPhase::Finished);
-        assert!(timer.remaining() == 0.0);
+        assert!(timer.remaining(&traj) == 0.0);
         for k in 0..DOFS {
             assert!((st.position[k] - inp.waypoints[inp.count - 1][k]).abs() <= 1e-8);
         }
         assert!(lc.worst <= 1.0 + 1e-9, "seed {seed}: limits {}", lc.worst);
+    }
+}
+
+/// A path of two waypoints is one line piece from rest to rest at the full limits: it takes
+/// exactly as long as the executor's `motion::Line`, and brakes as that does, along the line
+/// as fast as the limits allow, with no reserve.
+#[test]
+fn a_straight_path_times_and_brakes_like_a_line_without_a_reserve() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for case in 0..40 {
+        let mut inp = polyline(200 + case);
+        inp.count = 2;
+        let traj = plan(&inp);
+        let (a, b) = (inp.waypoints[0], inp.waypoints[1]);
+        let mut line = Line::new(DOFS, &a, &b, &joint_limits()).unwrap();
+        let d = line.nominal_duration();
+        assert!((traj.duration() - d).abs() <= 1e-12 * d, "case {case}");
+        let mut timer = PathTimer::new(&traj);
+        let mut lc = LimitCheck::new();
+        let ticks = rng.random_range(0..(traj.duration() / DT) as usize);
+        let mut st = KinState::default();
+        for _ in 0..ticks {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            line.advance(DT);
+        }
+        let mut predicted = [0.0; MAX_DOFS];
+        timer.rest_point(&traj, &mut predicted);
+        timer.brake(&traj);
+        line.brake().unwrap();
+        let mut line_rest = [0.0; MAX_DOFS];
+        line.rest_point(&mut line_rest);
+        // Resume while still braking: taken up once at rest.
+        let early = rng.random_bool(0.5);
+        let mut guard = 0;
+        while !timer.is_at_rest() {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            guard += 1;
+            if early && guard == 3 {
+                timer.resume(&traj);
+            }
+            assert!(guard < 100_000, "brake never rests");
+        }
+        if !early {
+            for k in 0..DOFS {
+                assert!((st.position[k] - predicted[k]).abs() < 1e-9, "case {case}");
+                assert!((st.position[k] - line_rest[k]).abs() < 1e-9, "case {case}");
+            }
+            timer.resume(&traj);
+        }
+        assert!(deviation(&inp, &st.position) < 1e-12);
+        // Brake during the resume, then resume again to the end.
+        for _ in 0..rng.random_range(1..300) {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+        }
+        timer.brake(&traj);
+        for _ in 0..rng.random_range(1..300) {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            assert!(deviation(&inp, &st.position) < 1e-12);
+        }
+        timer.resume(&traj);
+        let mut guard = 0;
+        while !timer.is_finished() {
+            st = timer.advance(&traj, DT);
+            lc.push(&st);
+            assert!(deviation(&inp, &st.position) < 1e-12);
+            guard += 1;
+            assert!(guard < 100_000, "resume never finishes");
+        }
+        for k in 0..DOFS {
+            assert!((st.position[k] - b[k]).abs() <= 1e-8);
+        }
+        assert!(lc.worst <= 1.0 + 1e-9, "case {case}: limits {}", lc.worst);
     }
 }
 

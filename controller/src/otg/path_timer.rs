@@ -1,32 +1,47 @@
-//! Executing a [`WaypointTrajectory`] with braking along the path by time-scaling.
+//! Executing a [`WaypointTrajectory`] with braking along the path.
 //!
 //! # Behavior
-//! The timer plays the nominal trajectory `q(s)` at path time `s(t)` with the time-scale
-//! `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ to 0 with the time-optimal
-//! jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming brings it back to 1 the
-//! same way. The geometric curve is the same at every σ, so the corridor holds. The joint
-//! state is
+//! Every brake keeps the path's geometry, so the corridor holds; only the timing changes.
+//! Which timing change depends on the piece that runs:
+//!
+//! **Time-scaling** (blends and the line pieces next to them, planned with the braking
+//! reserve). The timer plays the nominal trajectory `q(s)` at path time `s(t)` with the
+//! time-scale `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ to 0 with the
+//! time-optimal jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming brings it back
+//! to 1 the same way. The joint state is
 //! - velocity `q'·σ`, within vmax because σ ≤ 1;
 //! - acceleration `q''·σ² + q'·σ'`;
 //! - jerk `q'''·σ³ + 3·q''·σ·σ' + q'·σ''`.
 //!
-//! With the trajectory's own peaks `V_k = max|q'_k|`, `A_k = max|q''_k|`,
-//! `J_k = max|q'''_k|` ([`WaypointTrajectory::peaks`]), the limits hold whenever
-//! `A_k + V_k·D ≤ amax_k` and `J_k + 3·A_k·D + V_k·E ≤ jmax_k` for every joint: that is how
-//! D and E are chosen. The trajectory is planned with a braking reserve
-//! ([`super::waypoints::WaypointInput::brake_reserve`]) so that both are positive.
+//! With the peaks `V_k = max|q'_k|`, `A_k = max|q''_k|`, `J_k = max|q'''_k|` of those pieces
+//! ([`WaypointTrajectory::scaled_peaks`]), the limits hold whenever `A_k + V_k·D ≤ amax_k`
+//! and `J_k + 3·A_k·D + V_k·E ≤ jmax_k` for every joint: that is how D and E are chosen. The
+//! reserve ([`super::waypoints::WaypointInput::brake_reserve`]) keeps both positive.
 //!
-//! After the end of the nominal trajectory (s ≥ duration) the state is the last waypoint
-//! at rest whatever σ is (q' = q'' = 0 there), so a brake or resume running past the end
-//! simply finishes.
+//! **A 1-D stop along the segment** (a full line piece: from rest to rest, planned at the
+//! full limits). Its arc length stops time-optimally under the segment's scalar limits (the
+//! closed-form transfer to zero speed). That is the shortest stop there is, and the nominal
+//! piece itself comes to rest at the segment's end under the same limits, so the stop ends on
+//! the segment, with zero corridor deviation. Resume re-times the rest of the segment from
+//! rest (one one-joint calculation) and rejoins the nominal trajectory at the segment's end,
+//! where both are at rest. This is the executor's `motion::Line` brake; it needs no reserve,
+//! which is why pieces between two stops are planned without one.
+//!
+//! **At rest points.** Where the nominal trajectory is at rest (its start, every stop, its
+//! end) the state is rest whatever σ is. A time-scaled brake that reaches one is held there,
+//! and a time-scaled resume that reaches one runs on at σ = 1 from there. So time-scaling
+//! never runs into a full line piece, and a brake started near a stop rests no later than
+//! the stop.
 //!
 //! # Performance
 //! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation;
-//! [`PathTimer::rest_point`] one closed-form transfer plus one evaluation. No allocation.
+//! [`PathTimer::rest_point`] one closed-form transfer plus one evaluation. A resume on a
+//! full line piece runs one one-joint calculation (about a microsecond). No allocation.
 
 use super::profile::{Profile, Pva};
+use super::sync::{Trajectory, calculate};
 use super::transfer::transfer;
-use super::types::{Joints, KinState, MAX_DOFS};
+use super::types::{Input, Joints, KinState, MAX_DOFS};
 use super::waypoints::WaypointTrajectory;
 
 /// What the timer is doing.
@@ -34,14 +49,28 @@ use super::waypoints::WaypointTrajectory;
 pub enum PathPhase {
     /// Playing the nominal trajectory (σ = 1).
     Running,
-    /// Bringing σ to 0.
+    /// Bringing the motion to rest along the path.
     Braking,
     /// At rest on the path before its end.
     Held,
-    /// Bringing σ back to 1.
+    /// Bringing the motion back to the nominal trajectory.
     Resuming,
     /// At rest at the last waypoint.
     Finished,
+}
+
+/// A motion off the nominal timing on a full line piece: its arc length follows `prof`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LineMotion {
+    piece: usize,
+    prof: Profile,
+    tau: f64,
+}
+
+impl LineMotion {
+    fn now(&self) -> Pva {
+        self.prof.at(self.tau.min(self.prof.duration()))
+    }
 }
 
 /// Time-scaling state machine over one [`WaypointTrajectory`]. It holds no reference: pass
@@ -49,7 +78,7 @@ pub enum PathPhase {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathTimer {
     phase: PathPhase,
-    /// Path time now.
+    /// Path time now (on a line motion: where it left the nominal timing).
     s: f64,
     /// Time-scale and its derivative now.
     sigma: f64,
@@ -62,6 +91,10 @@ pub struct PathTimer {
     d: f64,
     e: f64,
     duration: f64,
+    /// Set while the motion is a 1-D stop or restart on a full line piece.
+    line: Option<LineMotion>,
+    /// A resume asked for during such a stop, started once at rest.
+    resume_pending: bool,
 }
 
 impl PathTimer {
@@ -83,6 +116,8 @@ impl PathTimer {
             d,
             e,
             duration: traj.duration(),
+            line: None,
+            resume_pending: false,
         }
     }
 
@@ -96,9 +131,26 @@ impl PathTimer {
         self.phase
     }
 
-    /// Path time now (the nominal trajectory's time).
-    pub fn path_time(&self) -> f64 {
-        self.s
+    /// Path time now: the time at which the nominal trajectory passes the current position.
+    pub fn path_time(&self, traj: &WaypointTrajectory) -> f64 {
+        match &self.line {
+            None => self.s,
+            Some(lm) => {
+                // The nominal line piece is monotone in its arc length: bisect for the time.
+                let p = traj.piece(lm.piece);
+                let r = lm.now().p;
+                let (mut lo, mut hi) = (0.0, p.profile.duration());
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if p.profile.at(mid).p < r {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                p.t0 + hi
+            }
+        }
     }
 
     /// True when at rest (held or finished).
@@ -112,42 +164,78 @@ impl PathTimer {
     }
 
     /// Nominal path time left to the end (the wall time left when running).
-    pub fn remaining(&self) -> f64 {
-        (self.duration - self.s).max(0.0)
+    pub fn remaining(&self, traj: &WaypointTrajectory) -> f64 {
+        (self.duration - self.path_time(traj)).max(0.0)
     }
 
     /// Advances by `dt` and returns the joint state.
     pub fn advance(&mut self, traj: &WaypointTrajectory, dt: f64) -> KinState {
         let dt = if dt > 0.0 { dt } else { 0.0 };
-        match self.phase {
-            PathPhase::Running => {
-                self.s += dt;
-            }
-            PathPhase::Braking | PathPhase::Resuming => {
-                self.tau += dt;
-                let dur = self.scale.duration();
-                if self.tau >= dur {
-                    let end = self.scale.last();
+        if let Some(lm) = self.line.as_mut() {
+            if matches!(self.phase, PathPhase::Braking | PathPhase::Resuming) {
+                lm.tau += dt;
+                let over = lm.tau - lm.prof.duration();
+                if over >= 0.0 {
                     if self.phase == PathPhase::Braking {
-                        self.s = self.s0 + end.p;
-                        self.sigma = 0.0;
                         self.phase = PathPhase::Held;
+                        if self.resume_pending {
+                            self.resume(traj);
+                        }
                     } else {
-                        self.s = self.s0 + end.p + (self.tau - dur);
-                        self.sigma = 1.0;
+                        // At rest at the segment's end, as the nominal trajectory is.
+                        let p = traj.piece(lm.piece);
+                        self.s = p.t0 + p.profile.duration() + over;
+                        self.line = None;
                         self.phase = PathPhase::Running;
+                        self.sigma = 1.0;
+                        self.sigma_dot = 0.0;
                     }
-                    self.sigma_dot = 0.0;
-                } else {
-                    let st = self.scale.at(self.tau);
-                    self.s = self.s0 + st.p;
-                    self.sigma = st.v.clamp(0.0, 1.0);
-                    self.sigma_dot = st.a;
                 }
             }
-            PathPhase::Held | PathPhase::Finished => {}
+        } else {
+            match self.phase {
+                PathPhase::Running => {
+                    self.s += dt;
+                }
+                PathPhase::Braking | PathPhase::Resuming => {
+                    let rest = traj.rest_after(self.s);
+                    self.tau += dt;
+                    let dur = self.scale.duration();
+                    if self.tau >= dur {
+                        let end = self.scale.last();
+                        if self.phase == PathPhase::Braking {
+                            self.s = self.s0 + end.p;
+                            self.sigma = 0.0;
+                            self.phase = PathPhase::Held;
+                        } else {
+                            self.s = self.s0 + end.p + (self.tau - dur);
+                            self.sigma = 1.0;
+                            self.phase = PathPhase::Running;
+                        }
+                        self.sigma_dot = 0.0;
+                    } else {
+                        let st = self.scale.at(self.tau);
+                        self.s = self.s0 + st.p;
+                        self.sigma = st.v.clamp(0.0, 1.0);
+                        self.sigma_dot = st.a;
+                    }
+                    if self.s >= rest && self.phase != PathPhase::Running {
+                        // The nominal trajectory is at rest there: so is the motion.
+                        self.s = rest;
+                        self.sigma_dot = 0.0;
+                        if self.phase == PathPhase::Braking {
+                            self.sigma = 0.0;
+                            self.phase = PathPhase::Held;
+                        } else {
+                            self.sigma = 1.0;
+                            self.phase = PathPhase::Running;
+                        }
+                    }
+                }
+                PathPhase::Held | PathPhase::Finished => {}
+            }
         }
-        if self.s >= self.duration {
+        if self.line.is_none() && self.s >= self.duration {
             self.s = self.duration;
             self.phase = PathPhase::Finished;
             self.sigma = 0.0;
@@ -159,6 +247,19 @@ impl PathTimer {
     /// The joint state now.
     pub fn state(&self, traj: &WaypointTrajectory) -> KinState {
         let mut q = KinState::default();
+        if let Some(lm) = &self.line {
+            let p = traj.piece(lm.piece);
+            let r = lm.now();
+            let moving = !self.is_at_rest();
+            for k in 0..traj.dofs() {
+                q.position[k] = p.start[k] + r.p * p.dir[k];
+                if moving {
+                    q.velocity[k] = r.v * p.dir[k];
+                    q.acceleration[k] = r.a * p.dir[k];
+                }
+            }
+            return q;
+        }
         traj.at_time(self.s, &mut q);
         if self.is_at_rest() {
             q.velocity = [0.0; MAX_DOFS];
@@ -175,18 +276,69 @@ impl PathTimer {
     }
 
     /// Brakes along the path to rest (no effect when already braking or at rest).
-    pub fn brake(&mut self) {
-        if matches!(self.phase, PathPhase::Running | PathPhase::Resuming) {
-            self.start_scale(0.0);
-            self.phase = PathPhase::Braking;
+    pub fn brake(&mut self, traj: &WaypointTrajectory) {
+        self.resume_pending = false;
+        match self.phase {
+            PathPhase::Running | PathPhase::Resuming => {}
+            _ => return,
         }
+        if let Some(lm) = self.line {
+            self.line = Some(line_stop(traj, lm.piece, lm.now()));
+        } else if traj.is_rest(self.s) {
+            self.sigma = 0.0;
+            self.sigma_dot = 0.0;
+            self.phase = PathPhase::Held;
+            return;
+        } else if let Some(i) = traj.full_line_at(self.s) {
+            // Only Running reaches here: time-scaling ends at the rest points around it.
+            let p = traj.piece(i);
+            self.line = Some(line_stop(traj, i, p.profile.at(self.s - p.t0)));
+        } else {
+            self.start_scale(0.0);
+        }
+        self.phase = PathPhase::Braking;
     }
 
     /// Resumes from rest or from a brake in progress back to the nominal speed.
-    pub fn resume(&mut self) {
-        if matches!(self.phase, PathPhase::Held | PathPhase::Braking) {
-            self.start_scale(1.0);
-            self.phase = PathPhase::Resuming;
+    pub fn resume(&mut self, traj: &WaypointTrajectory) {
+        match (self.phase, self.line) {
+            (PathPhase::Braking, Some(_)) => self.resume_pending = true,
+            (PathPhase::Held, Some(lm)) => {
+                self.resume_pending = false;
+                let p = traj.piece(lm.piece);
+                let from = lm.now().p;
+                let end = p.profile.last().p;
+                let mut inp = Input {
+                    dofs: 1,
+                    ..Input::default()
+                };
+                inp.current.position[0] = from;
+                inp.target.position[0] = end;
+                inp.limits.max_velocity[0] = p.scalar[0];
+                inp.limits.max_acceleration[0] = p.scalar[1];
+                inp.limits.max_jerk[0] = p.scalar[2];
+                let mut one = Trajectory::default();
+                // A rest-to-rest move of one joint within valid limits (the piece was planned
+                // with them) cannot fail; if it did, the motion stays held.
+                if calculate(&inp, &mut one).is_ok() {
+                    self.line = Some(LineMotion {
+                        piece: lm.piece,
+                        prof: *one.profile(0),
+                        tau: 0.0,
+                    });
+                    self.phase = PathPhase::Resuming;
+                }
+            }
+            (PathPhase::Held, None) if traj.is_rest(self.s) => {
+                self.sigma = 1.0;
+                self.sigma_dot = 0.0;
+                self.phase = PathPhase::Running;
+            }
+            (PathPhase::Held | PathPhase::Braking, None) => {
+                self.start_scale(1.0);
+                self.phase = PathPhase::Resuming;
+            }
+            _ => {}
         }
     }
 
@@ -206,36 +358,79 @@ impl PathTimer {
         self.tau = 0.0;
     }
 
-    /// The path time at which the motion would come to rest if braked now.
-    pub fn rest_time(&self) -> f64 {
-        let s = match self.phase {
-            PathPhase::Running | PathPhase::Resuming => {
-                self.s + transfer(self.sigma, self.sigma_dot, 0.0, self.e, self.d).dist
-            }
-            PathPhase::Braking => self.s0 + self.scale.last().p,
-            PathPhase::Held | PathPhase::Finished => self.s,
-        };
-        s.min(self.duration)
-    }
-
     /// The joint positions where the motion would come to rest if braked now.
     ///
     /// # Performance
     /// One closed-form transfer and one trajectory evaluation (called every tick).
     pub fn rest_point(&self, traj: &WaypointTrajectory, out: &mut Joints) {
+        let dofs = traj.dofs();
+        let on_line = |i: usize, r: f64, out: &mut Joints| {
+            let p = traj.piece(i);
+            for k in 0..dofs {
+                out[k] = p.start[k] + r * p.dir[k];
+            }
+        };
+        if let Some(lm) = &self.line {
+            let r = match self.phase {
+                PathPhase::Resuming => {
+                    let now = lm.now();
+                    let [_, a, j] = traj.piece(lm.piece).scalar;
+                    now.p + transfer(now.v, now.a, 0.0, j, a).dist
+                }
+                PathPhase::Braking => lm.prof.last().p,
+                _ => lm.now().p,
+            };
+            on_line(lm.piece, r, out);
+            return;
+        }
+        let s = match self.phase {
+            PathPhase::Running | PathPhase::Resuming => {
+                if let (PathPhase::Running, Some(i)) = (self.phase, traj.full_line_at(self.s)) {
+                    let p = traj.piece(i);
+                    let now = p.profile.at(self.s - p.t0);
+                    on_line(
+                        i,
+                        now.p + transfer(now.v, now.a, 0.0, p.scalar[2], p.scalar[1]).dist,
+                        out,
+                    );
+                    return;
+                }
+                let stop = self.s + transfer(self.sigma, self.sigma_dot, 0.0, self.e, self.d).dist;
+                stop.min(traj.rest_after(self.s))
+            }
+            PathPhase::Braking => (self.s0 + self.scale.last().p).min(traj.rest_after(self.s)),
+            PathPhase::Held | PathPhase::Finished => self.s,
+        };
         let mut q = KinState::default();
-        traj.at_time(self.rest_time(), &mut q);
-        out[..traj.dofs()].copy_from_slice(&q.position[..traj.dofs()]);
+        traj.at_time(s.min(self.duration), &mut q);
+        out[..dofs].copy_from_slice(&q.position[..dofs]);
     }
 }
 
-/// The largest D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k`.
-/// D is capped at half of what would leave no jerk for E, so E stays positive.
+/// The time-optimal stop of full line piece `i`'s arc length from `now`, under its limits.
+fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
+    let [_, a, j] = traj.piece(i).scalar;
+    let tr = transfer(now.v, now.a, 0.0, j, a);
+    let mut prof = Profile::new(now);
+    // Three pushes into an empty profile of capacity 10 cannot exhaust it.
+    let _ = prof.push(tr.j, tr.t[0]);
+    let _ = prof.push(0.0, tr.t[1]);
+    let _ = prof.push(-tr.j, tr.t[2]);
+    LineMotion {
+        piece: i,
+        prof,
+        tau: 0.0,
+    }
+}
+
+/// The largest D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k` over the
+/// time-scaled pieces. D is capped at half of what would leave no jerk for E, so E stays
+/// positive.
 fn scale_limits(traj: &WaypointTrajectory) -> (f64, f64) {
     let l = traj.limits();
     let mut d = f64::INFINITY;
     for k in 0..traj.dofs() {
-        let [v, a, j] = traj.peaks(k);
+        let [v, a, j] = traj.scaled_peaks(k);
         if v > 0.0 {
             d = d.min(((l.max_acceleration[k] - a) / v).max(0.0));
         }
@@ -245,12 +440,12 @@ fn scale_limits(traj: &WaypointTrajectory) -> (f64, f64) {
     }
     let mut e = f64::INFINITY;
     for k in 0..traj.dofs() {
-        let [v, a, j] = traj.peaks(k);
+        let [v, a, j] = traj.scaled_peaks(k);
         if v > 0.0 {
             e = e.min(((l.max_jerk[k] - j - 3.0 * a * d) / v).max(0.0));
         }
     }
-    // A trajectory that never moves: any finite scale limits will do.
+    // No time-scaled piece, or one that never moves: any finite scale limits will do.
     let cap = 1e6;
     (
         if d.is_finite() { d.min(cap) } else { cap },

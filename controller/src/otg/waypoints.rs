@@ -28,9 +28,13 @@
 //! norm). [`WaypointTrajectory::max_deviation`] is an upper bound of it, computed by dense
 //! sampling of every blend plus a Lipschitz margin (see [`super::blend::deviation_bound`]).
 //!
-//! **Braking reserve.** Every piece is planned with `(1 − brake_reserve)·amax` and
-//! `(1 − brake_reserve)·jmax` (velocity at full vmax). The reserve is what lets
-//! [`super::path_timer::PathTimer`] brake along the path by time-scaling within the limits.
+//! **Braking reserve.** Blends and the line pieces next to them are planned with
+//! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax). The
+//! reserve is what lets [`super::path_timer::PathTimer`] brake them by time-scaling within
+//! the limits. A line piece between two stops (or the ends) is planned at the full limits:
+//! the timer brakes it with a 1-D stop along its segment, which needs no reserve. So a path
+//! of two waypoints takes exactly as long as one `motion::Line`, and the corner choice
+//! weighs a stop's full-limit segments against a blend's reserve.
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the corner-speed
@@ -113,7 +117,8 @@ pub struct WaypointInput {
     /// Corridor weights w_k ≥ 0 of the norm `sqrt(Σ (w_k Δq_k)²)`.
     pub weights: Joints,
     /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
-    /// [0.01, 0.9]. Larger is a quicker path brake and a slower nominal trajectory.
+    /// [0.01, 0.9], on the pieces that are time-scaled (blends and the line pieces next to
+    /// them). Larger is a quicker path brake there and a slower nominal trajectory.
     pub brake_reserve: f64,
 }
 
@@ -134,12 +139,17 @@ impl Default for WaypointInput {
 /// One piece: `q(τ) = start + τ·lin + r(τ)·dir` for τ in [0, duration], where r is the
 /// piece's 1-D profile (arc length for a line, the integrated blend fraction for a blend).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Piece {
-    t0: f64,
-    start: Joints,
+pub(crate) struct Piece {
+    pub(crate) t0: f64,
+    pub(crate) start: Joints,
     lin: Joints,
-    dir: Joints,
-    profile: Profile,
+    pub(crate) dir: Joints,
+    pub(crate) profile: Profile,
+    /// A line piece from rest to rest, planned at the full limits `scalar` (no braking
+    /// reserve): the path timer brakes it as a 1-D stop along its segment.
+    pub(crate) full: bool,
+    /// The scalar (v, a, j) limits of a line piece's profile.
+    pub(crate) scalar: [f64; 3],
 }
 
 impl Default for Piece {
@@ -150,6 +160,8 @@ impl Default for Piece {
             lin: [0.0; MAX_DOFS],
             dir: [0.0; MAX_DOFS],
             profile: Profile::default(),
+            full: false,
+            scalar: [0.0; 3],
         }
     }
 }
@@ -166,6 +178,12 @@ pub struct WaypointTrajectory {
     max_deviation: f64,
     /// Largest |q'|, |q''|, |q'''| per joint over the whole trajectory.
     peak: [Joints; 3],
+    /// The same over the pieces braked by time-scaling (all but the full line pieces).
+    scaled_peak: [Joints; 3],
+    /// Path times at which the trajectory is at rest, increasing: its start, every stop
+    /// and its end.
+    rests: [f64; MAX_WAYPOINTS],
+    nrests: usize,
     limits: Limits,
     corner_speeds: [f64; MAX_WAYPOINTS],
     corners: usize,
@@ -182,6 +200,9 @@ impl Default for WaypointTrajectory {
             end: [0.0; MAX_DOFS],
             max_deviation: 0.0,
             peak: [[0.0; MAX_DOFS]; 3],
+            scaled_peak: [[0.0; MAX_DOFS]; 3],
+            rests: [0.0; MAX_WAYPOINTS],
+            nrests: 0,
             limits: Limits::default(),
             corner_speeds: [0.0; MAX_WAYPOINTS],
             corners: 0,
@@ -264,8 +285,10 @@ impl Corner {
 struct ChainInput<'a> {
     nseg: usize,
     len: &'a [f64; MAX_WAYPOINTS],
-    /// Scalar (v, a, j) limits per segment.
+    /// Scalar (v, a, j) limits per segment, with the braking reserve.
     slim: &'a [[f64; 3]; MAX_WAYPOINTS],
+    /// The same without it, for line pieces from rest to rest.
+    slim_full: &'a [[f64; 3]; MAX_WAYPOINTS],
     corner: &'a [Corner; MAX_WAYPOINTS],
     /// Candidate speeds per corner (0 is rest; duplicates are skipped).
     cand: &'a [[f64; CANDIDATES]; MAX_WAYPOINTS],
@@ -288,6 +311,16 @@ impl ChainInput<'_> {
         (ha, hb)
     }
 
+    /// The scalar limits of segment `i`'s line piece: the full limits from rest to rest (it is
+    /// braked along its segment, which needs no reserve), else with the reserve.
+    fn limits(&self, i: usize, va: f64, vb: f64) -> [f64; 3] {
+        if va == 0.0 && vb == 0.0 {
+            self.slim_full[i]
+        } else {
+            self.slim[i]
+        }
+    }
+
     /// The line piece of segment `i` from speed `va` to `vb`, or `None` when the segment is
     /// too short for a monotone speed change between its blends (it would leave the
     /// segment).
@@ -301,7 +334,7 @@ impl ChainInput<'_> {
         let (ha, hb) = self.half_lengths(i, va, vb);
         let len = self.len[i];
         let rem = len - ha - hb;
-        let [vmax, amax, jmax] = self.slim[i];
+        let [vmax, amax, jmax] = self.limits(i, va, vb);
         if rem < 0.0 || min_distance(va, vb, amax, jmax) * (1.0 + 1e-9) > rem * (1.0 - 1e-12) {
             return Ok(None);
         }
@@ -522,6 +555,9 @@ impl WaypointTrajectory {
         out.duration = 0.0;
         out.max_deviation = 0.0;
         out.peak = [[0.0; MAX_DOFS]; 3];
+        out.scaled_peak = [[0.0; MAX_DOFS]; 3];
+        out.rests[0] = 0.0;
+        out.nrests = 1;
         out.limits = input.limits;
         out.corners = np.saturating_sub(2);
         out.stops = 0;
@@ -531,11 +567,13 @@ impl WaypointTrajectory {
         let mut dir = [[0.0; MAX_DOFS]; MAX_WAYPOINTS];
         let mut len = [0.0; MAX_WAYPOINTS];
         let mut slim = [[0.0; 3]; MAX_WAYPOINTS];
+        let mut slim_full = [[0.0; 3]; MAX_WAYPOINTS];
         for i in 0..nseg {
             let (e, l) = direction(dofs, &input.waypoints[pts[i]], &input.waypoints[pts[i + 1]]);
             dir[i] = e;
             len[i] = l;
             slim[i] = scalar_limits(dofs, &e, &input.limits, alpha);
+            slim_full[i] = scalar_limits(dofs, &e, &input.limits, 1.0);
         }
         // Corner c sits between segment c and c + 1 (waypoint pts[c + 1]).
         let mut corner = [Corner::default(); MAX_WAYPOINTS];
@@ -659,6 +697,7 @@ impl WaypointTrajectory {
             nseg,
             len: &len,
             slim: &slim,
+            slim_full: &slim_full,
             corner: &corner,
             cand: &cand,
         };
@@ -668,13 +707,6 @@ impl WaypointTrajectory {
         for i in 0..nseg {
             let va = if i > 0 { speed[i - 1] } else { 0.0 };
             let vb = if i + 1 < nseg { speed[i] } else { 0.0 };
-            let chain = ChainInput {
-                nseg,
-                len: &len,
-                slim: &slim,
-                corner: &corner,
-                cand: &cand,
-            };
             let (ha, hb) = chain.half_lengths(i, va, vb);
             let e = dir[i];
             let mut start = input.waypoints[pts[i]];
@@ -686,10 +718,15 @@ impl WaypointTrajectory {
                 joint: i,
                 what: "line piece leaves its segment",
             })?;
+            let full = va == 0.0 && vb == 0.0;
             let pk = profile_peaks(&prof);
             for k in 0..dofs {
-                for (m, peak) in out.peak.iter_mut().enumerate() {
-                    peak[k] = peak[k].max(pk[m] * e[k].abs());
+                for m in 0..3 {
+                    let x = pk[m] * e[k].abs();
+                    out.peak[m][k] = out.peak[m][k].max(x);
+                    if !full {
+                        out.scaled_peak[m][k] = out.scaled_peak[m][k].max(x);
+                    }
                 }
             }
             out.push(Piece {
@@ -698,8 +735,14 @@ impl WaypointTrajectory {
                 lin: [0.0; MAX_DOFS],
                 dir: e,
                 profile: prof,
+                full,
+                scalar: chain.limits(i, va, vb),
             })?;
             t += prof.duration();
+            if vb == 0.0 && out.nrests < MAX_WAYPOINTS {
+                out.rests[out.nrests] = t;
+                out.nrests += 1;
+            }
             if i + 1 < nseg {
                 let v = speed[i];
                 if v > 0.0 && corner[i].a0.is_finite() {
@@ -713,9 +756,11 @@ impl WaypointTrajectory {
                         lin[k] = v * e[k];
                         d[k] = v * (dir[i + 1][k] - e[k]);
                         let vk = lin[k].abs().max((lin[k] + d[k]).abs());
-                        out.peak[0][k] = out.peak[0][k].max(vk);
-                        out.peak[1][k] = out.peak[1][k].max(pp[1] * d[k].abs());
-                        out.peak[2][k] = out.peak[2][k].max(pp[2] * d[k].abs());
+                        let x = [vk, pp[1] * d[k].abs(), pp[2] * d[k].abs()];
+                        for m in 0..3 {
+                            out.peak[m][k] = out.peak[m][k].max(x[m]);
+                            out.scaled_peak[m][k] = out.scaled_peak[m][k].max(x[m]);
+                        }
                     }
                     out.max_deviation = out.max_deviation.max(corner[i].deviation(v));
                     out.push(Piece {
@@ -724,6 +769,8 @@ impl WaypointTrajectory {
                         lin,
                         dir: d,
                         profile: phi,
+                        full: false,
+                        scalar: [0.0; 3],
                     })?;
                     t += phi.duration();
                 } else {
@@ -746,6 +793,47 @@ impl WaypointTrajectory {
         self.pieces[self.n] = p;
         self.n += 1;
         Ok(())
+    }
+
+    /// Index of the last piece starting at or before `t` (0 without pieces).
+    pub(crate) fn locate(&self, t: f64) -> usize {
+        let (mut lo, mut hi) = (0, self.n.max(1));
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if self.pieces[mid].t0 <= t {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    /// Piece `i` (clamped to the last).
+    pub(crate) fn piece(&self, i: usize) -> &Piece {
+        &self.pieces[i.min(self.n.max(1) - 1)]
+    }
+
+    /// The full line piece (from rest to rest, without the braking reserve) at path time
+    /// `t`, if that is what runs then.
+    pub(crate) fn full_line_at(&self, t: f64) -> Option<usize> {
+        let i = self.locate(t);
+        (self.n > 0 && t < self.duration && self.pieces[i].full).then_some(i)
+    }
+
+    /// The first path time after `t` at which the trajectory is at rest (its end at the
+    /// latest).
+    pub(crate) fn rest_after(&self, t: f64) -> f64 {
+        let rests = &self.rests[..self.nrests];
+        let i = rests.partition_point(|&r| r <= t);
+        rests
+            .get(i)
+            .map_or(self.duration, |&r| r.min(self.duration))
+    }
+
+    /// True when the trajectory is at rest at path time `t` exactly.
+    pub(crate) fn is_rest(&self, t: f64) -> bool {
+        t >= self.duration || self.rests[..self.nrests].contains(&t)
     }
 
     /// Number of joints.
@@ -781,6 +869,19 @@ impl WaypointTrajectory {
         [self.peak[0][k], self.peak[1][k], self.peak[2][k]]
     }
 
+    /// Largest |q'|, |q''|, |q'''| of joint `k` over the pieces that are braked by
+    /// time-scaling: blends and the line pieces next to them (planned with the reserve).
+    /// The full line pieces between two stops are left out: they are braked along their
+    /// segment.
+    pub fn scaled_peaks(&self, k: usize) -> [f64; 3] {
+        let k = k.min(MAX_DOFS - 1);
+        [
+            self.scaled_peak[0][k],
+            self.scaled_peak[1][k],
+            self.scaled_peak[2][k],
+        ]
+    }
+
     /// The limits the trajectory was planned under.
     pub fn limits(&self) -> &Limits {
         &self.limits
@@ -805,17 +906,7 @@ impl WaypointTrajectory {
             }
             return;
         }
-        // Last piece with t0 <= t.
-        let (mut lo, mut hi) = (0, self.n);
-        while hi - lo > 1 {
-            let mid = (lo + hi) / 2;
-            if self.pieces[mid].t0 <= t {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let p = &self.pieces[lo];
+        let p = &self.pieces[self.locate(t)];
         let tau = (t - p.t0).max(0.0);
         let r: Pva = p.profile.at(tau.min(p.profile.duration()));
         for k in 0..dofs {
