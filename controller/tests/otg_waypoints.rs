@@ -338,6 +338,80 @@ fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes
     }
 }
 
+/// Brake and resume toggled at random ticks until the end: every state within the limits and
+/// the corridor, every uninterrupted brake rests where `rest_point` predicted when it began,
+/// a brake at a rest point holds at once, and the motion always reaches the end.
+#[test]
+fn brake_and_resume_toggled_at_random_keep_the_limits_and_the_corridor() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let (mut predicted_ok, mut toggles) = (0usize, 0usize);
+    for seed in 300..330 {
+        let inp = polyline(seed);
+        let traj = plan(&inp);
+        let mut timer = PathTimer::new(&traj);
+        // Braked before it moves: held at the first waypoint, as predicted.
+        let mut p = [0.0; MAX_DOFS];
+        timer.rest_point(&traj, &mut p);
+        assert_eq!(p[..DOFS], inp.waypoints[0][..DOFS], "seed {seed}");
+        timer.brake(&traj);
+        let mut st = timer.advance(&traj, DT);
+        assert!(timer.is_at_rest());
+        for k in 0..DOFS {
+            assert_eq!(st.position[k], inp.waypoints[0][k]);
+        }
+        timer.resume(&traj);
+        let mut lc = LimitCheck::new();
+        let mut braking_from: Option<[f64; MAX_DOFS]> = None;
+        let mut guard = 0usize;
+        while !timer.is_finished() {
+            let wait = rng.random_range(1..300);
+            for _ in 0..wait {
+                st = timer.advance(&traj, DT);
+                lc.push(&st);
+                assert!(
+                    deviation(&inp, &st.position) <= DELTA * (1.0 + 1e-9),
+                    "seed {seed}: corridor"
+                );
+                if timer.is_at_rest() {
+                    break;
+                }
+            }
+            if let (Some(p), true) = (braking_from, timer.phase() == PathPhase::Held) {
+                for k in 0..DOFS {
+                    assert!(
+                        (st.position[k] - p[k]).abs() < 1e-9,
+                        "seed {seed}: rest point"
+                    );
+                }
+                predicted_ok += 1;
+            }
+            braking_from = None;
+            toggles += 1;
+            match timer.phase() {
+                PathPhase::Running => {
+                    let mut p = [0.0; MAX_DOFS];
+                    timer.rest_point(&traj, &mut p);
+                    braking_from = Some(p);
+                    timer.brake(&traj);
+                }
+                PathPhase::Resuming => timer.brake(&traj),
+                PathPhase::Braking | PathPhase::Held => timer.resume(&traj),
+                PathPhase::Finished => {}
+            }
+            guard += 1;
+            assert!(guard < 100_000, "seed {seed}: never finishes");
+        }
+        for k in 0..DOFS {
+            assert!((st.position[k] - inp.waypoints[inp.count - 1][k]).abs() <= 1e-8);
+        }
+        assert!(lc.worst <= 1.0 + 1e-9, "seed {seed}: limits {}", lc.worst);
+    }
+    assert!(
+        predicted_ok > 30 && toggles > 300,
+        "{predicted_ok} of {toggles}"
+    );
+}
+
 /// A path of two waypoints is one line piece from rest to rest at the full limits: it takes
 /// exactly as long as the executor's `motion::Line`, and brakes as that does, along the line
 /// as fast as the limits allow, with no reserve.

@@ -384,6 +384,8 @@ impl PathTimer {
             return;
         }
         let s = match self.phase {
+            // Braked exactly at a rest point, the motion is held there (see `brake`).
+            PathPhase::Running if traj.is_rest(self.s) => self.s,
             PathPhase::Running | PathPhase::Resuming => {
                 if let (PathPhase::Running, Some(i)) = (self.phase, traj.full_line_at(self.s)) {
                     let p = traj.piece(i);
