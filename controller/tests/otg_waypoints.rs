@@ -160,6 +160,25 @@ impl LimitCheck {
     }
 }
 
+/// Advances `timer` by `n` ≥ 1 ticks, checking every state's limits and corridor deviation
+/// (at most `tol`), and returns the last state.
+fn run_ticks(
+    timer: &mut PathTimer,
+    traj: &WaypointTrajectory,
+    n: usize,
+    lc: &mut LimitCheck,
+    inp: &WaypointInput,
+    tol: f64,
+) -> KinState {
+    let mut st = timer.state(traj);
+    for _ in 0..n {
+        st = timer.advance(traj, DT);
+        lc.push(&st);
+        assert!(deviation(inp, &st.position) <= tol, "corridor");
+    }
+    st
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -311,15 +330,24 @@ fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes
         }
         timer.resume(&traj);
         // Brake once more during the resume, then resume again.
-        for _ in 0..rng.random_range(1..400) {
-            st = timer.advance(&traj, DT);
-            lc.push(&st);
-        }
+        let tol = DELTA * (1.0 + 1e-9);
+        run_ticks(
+            &mut timer,
+            &traj,
+            rng.random_range(1..400),
+            &mut lc,
+            &inp,
+            tol,
+        );
         timer.brake(&traj);
-        for _ in 0..rng.random_range(1..600) {
-            st = timer.advance(&traj, DT);
-            lc.push(&st);
-        }
+        st = run_ticks(
+            &mut timer,
+            &traj,
+            rng.random_range(1..600),
+            &mut lc,
+            &inp,
+            tol,
+        );
         timer.resume(&traj);
         let mut guard = 0;
         while !timer.is_finished() {
@@ -462,16 +490,23 @@ fn a_straight_path_times_and_brakes_like_a_line_without_a_reserve() {
         }
         assert!(deviation(&inp, &st.position) < 1e-12);
         // Brake during the resume, then resume again to the end.
-        for _ in 0..rng.random_range(1..300) {
-            st = timer.advance(&traj, DT);
-            lc.push(&st);
-        }
+        run_ticks(
+            &mut timer,
+            &traj,
+            rng.random_range(1..300),
+            &mut lc,
+            &inp,
+            1e-12,
+        );
         timer.brake(&traj);
-        for _ in 0..rng.random_range(1..300) {
-            st = timer.advance(&traj, DT);
-            lc.push(&st);
-            assert!(deviation(&inp, &st.position) < 1e-12);
-        }
+        st = run_ticks(
+            &mut timer,
+            &traj,
+            rng.random_range(1..300),
+            &mut lc,
+            &inp,
+            1e-12,
+        );
         timer.resume(&traj);
         let mut guard = 0;
         while !timer.is_finished() {
