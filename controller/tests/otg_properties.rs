@@ -426,3 +426,44 @@ fn reversal_solves_at_blocked_durations_find_the_shortest_common_duration() {
         );
     }
 }
+
+/// Non-limiting joints whose profile at the common duration coasts at an acceleration below
+/// the limit (jerk +−c+, −+c−, +A−c−, ...; the free-coast patterns of `otg::reversal`).
+/// Without those patterns the common duration was longer than Ruckig's, up to 5× (rand2
+/// 563428: 0.94 s instead of 0.188 s). The expected durations are Ruckig 0.19.4's.
+#[test]
+fn free_coast_profiles_synchronize_at_ruckigs_duration() {
+    let p = format!(
+        "{}/../tests/fixtures/otg/free_coast.jsonl",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let expected = [
+        (563428, 0.18766783520131627),
+        (477657, 0.7930873500108279),
+        (668755, 0.955233534682682),
+        (452083, 0.42001428980049516),
+    ];
+    let text = std::fs::read_to_string(&p).unwrap();
+    let mut traj = Trajectory::default();
+    for (line, (id, t_ruckig)) in text.lines().zip(expected) {
+        let case: controller::otg::eval::Case = serde_json::from_str(line).unwrap();
+        assert_eq!(case.id, id);
+        let inp = case.input().unwrap();
+        calculate(&inp, &mut traj).unwrap();
+        let t = traj.duration();
+        assert!(
+            (t - t_ruckig).abs() <= 1e-9 * t_ruckig,
+            "case {id}: {t} instead of {t_ruckig}"
+        );
+        let fe = final_error(&traj, &inp);
+        assert!(
+            fe.p <= 1e-8 && fe.v <= 1e-8 && fe.a <= 1e-10,
+            "case {id}: {fe:?}"
+        );
+        let sm = sampled_max(&traj, &inp, 1e-4);
+        assert!(
+            sm.v <= 1.0 + 1e-9 && sm.a <= 1.0 + 1e-9 && sm.j <= 1.0 + 1e-9,
+            "case {id}: {sm:?}"
+        );
+    }
+}

@@ -91,3 +91,34 @@ fn replan_loop_long_multi_joint_cases() {
         );
     }
 }
+
+/// The re-plan loop on synchronized free-coast profiles (tests/fixtures/otg/free_coast_replan
+/// .jsonl: random cases padded to 5 joints). Their first versions jumped by up to 3.2 s: a
+/// direct branch's zero-length first or last arc was valid or not by the last bit (47200,
+/// 723341), a coast whose peak is its own level (+c−, an isolated member) was not searched
+/// (452083), and two roots beside a square-root edge of the residual fell in one sampling
+/// interval (477657, 668755, 924140).
+#[test]
+fn replan_loop_free_coast_cases() {
+    let p = format!(
+        "{}/../tests/fixtures/otg/free_coast_replan.jsonl",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&p).unwrap();
+    let mut n = 0;
+    for line in text.lines() {
+        let c: Case = serde_json::from_str(line).unwrap();
+        let r = replan(c.id, &c.input().unwrap(), 0.001);
+        assert!(r.error.is_none(), "case {}: {:?}", c.id, r.error);
+        assert!(r.arrived, "case {} did not arrive", c.id);
+        assert!(r.max_jump <= 1e-6, "case {}: max_jump {}", c.id, r.max_jump);
+        let e = r.final_error.unwrap();
+        assert!(
+            e.p <= 1e-8 && e.v <= 1e-8 && e.a <= 1e-10,
+            "case {}: {e:?}",
+            c.id
+        );
+        n += 1;
+    }
+    assert_eq!(n, 6);
+}

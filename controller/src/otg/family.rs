@@ -42,6 +42,15 @@ pub struct Dof {
     pub lim: TransferLimits,
 }
 
+/// How far a direct branch's computed switching acceleration may pass the start's or the
+/// target's at the end of its range: the rounding of `√(a² ± C)` there. Without it a
+/// profile tail whose first or last arc has zero length (the re-plan loop near its end)
+/// was valid or not by the last bit, and the loop jumped to a profile seconds longer.
+#[inline]
+fn edge_tol(a: f64, amax: f64) -> f64 {
+    1e-12 * (a.abs() + amax)
+}
+
 /// A direct-branch profile: direction, branch and parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Direct {
@@ -192,7 +201,8 @@ impl Dof {
             } else {
                 (-am, (k2 - am * am) / (j * am))
             };
-            if af < a2 {
+            // At the range end a2 = af up to rounding: a final arc of zero length.
+            if af < a2 - edge_tol(af, am) {
                 return None;
             }
             Some([
@@ -209,7 +219,8 @@ impl Dof {
             } else {
                 (am, (k - am * am) / (j * am))
             };
-            if a1 < a0 {
+            // At the range end a1 = a0 up to rounding: a first arc of zero length.
+            if a1 < a0 - edge_tol(a0, am) {
                 return None;
             }
             Some([

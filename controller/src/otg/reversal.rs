@@ -22,6 +22,26 @@
 //! The family is closed under "the rest of a profile": a state on its first or second arc
 //! lies on a member of the same family (with a shorter first arc, or a1 = a0), which keeps
 //! the 1 kHz re-plan loop reproducing itself for a non-limiting joint on such a profile.
+//!
+//! **The free-coast patterns** ([`Pattern::CoastBack`], [`Pattern::CoastOn`]) are searched too:
+//! (+J, [coast at amax], −J, coast at a level c below the limit, ±J), mirrored by σ. Ruckig
+//! synchronizes with them where neither the cruise family nor the reversal reaches the
+//! duration: a random campaign against Ruckig found 533 of 1.51 M cases up to 5× longer
+//! without them (docs/otg.md). For a given c the duration and velocity conditions give the
+//! peak in closed form, a1 = c + √D with D linear (back: the last arc turns, +J) or
+//! quadratic (on: it continues, −J) in c. A peak beyond amax saturates with a coast ta from
+//! one linear equation. The position is again a function of c alone, and candidates pass the
+//! same integration check.
+//!
+//! Their search runs on its own breakpoints in c: ±amax, a0, af, where a peak reaches amax,
+//! and where a peak discriminant vanishes. A vanishing discriminant is a square-root edge of
+//! the residual, steep enough that a root beside it and another one further in fall into one
+//! sampling interval (re-plan cases 477657, 668755, 924140), so points 10⁻¹ to 10⁻⁴·amax
+//! inside each edge are breakpoints too. The members exactly at those edges (the peak is the
+//! coast level: +J, coast c, ±J) and the patterns' tails (what remains once the peak has
+//! passed: −J to c, the coast, the last arc; or the coast already reached) are isolated
+//! durations, so they are tried in closed form: the 1 kHz re-plan loop lands on all of them
+//! from its own output.
 
 use super::family::Dof;
 use super::profile::{Profile, Pva};
@@ -36,17 +56,61 @@ const REVERSAL_SHAPE: Shape = Shape {
     samples: 12,
     ..Shape::UNKNOWN
 };
+/// The free-coast patterns' sampling: their pieces are many and narrow near the edges.
+const COAST_SHAPE: Shape = Shape {
+    samples: 12,
+    ..Shape::UNKNOWN
+};
 use super::step1::{pos_tol, touch_tol};
 
-/// A member of the family: direction, branch and reversal acceleration (mirrored frame).
+/// Which jerk pattern a member follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pattern {
+    /// (+J, −J, +J, −J) with the reversal acceleration a2.
+    Reversal,
+    /// (+J, [amax], −J, coast at c, +J): the last arc turns back.
+    CoastBack,
+    /// (+J, [amax], −J, coast at c, −J): the last arc goes on.
+    CoastOn,
+    /// What remains of [`Pattern::CoastBack`] once its peak has passed: (−J, coast at c, +J)
+    /// from a0 itself, c fixed by the duration and velocity conditions (a profile tail).
+    TailBack,
+    /// What remains of [`Pattern::CoastOn`] once its peak has passed: (−J, coast at c, −J).
+    TailOn,
+}
+
+/// A member of the family: direction, branch and free acceleration (mirrored frame).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reversal {
     /// +1 or −1: the frame mirror.
     pub sigma: f64,
-    /// true: a1 >= a3 (the first peak is the larger, and the one that saturates).
+    /// For [`Pattern::Reversal`]: a1 >= a3 (the first peak is the larger, and the one that
+    /// saturates). Unused by the coast shapes.
     pub first_big: bool,
-    /// The reversal acceleration a2.
+    /// The reversal acceleration a2, or the coast level c.
     pub a2: f64,
+    /// The jerk pattern.
+    pub shape: Pattern,
+}
+
+/// Appends `x`, clamped to [−am, am], when finite and there is room.
+fn push_clamped(buf: &mut [f64], n: &mut usize, x: f64, am: f64) {
+    if x.is_finite() && *n < buf.len() {
+        buf[*n] = x.clamp(-am, am);
+        *n += 1;
+    }
+}
+
+/// Sorts a few values in place (insertion sort; the std sorts may allocate scratch space).
+fn sort_small(v: &mut [f64]) -> &[f64] {
+    for i in 1..v.len() {
+        let mut k = i;
+        while k > 0 && v[k - 1] > v[k] {
+            v.swap(k - 1, k);
+            k -= 1;
+        }
+    }
+    v
 }
 
 /// Up to six phases (jerk in the mirrored frame, duration): arc, coast, arc, arc, coast, arc.
@@ -68,6 +132,9 @@ fn mirrored(d: &Dof, sigma: f64) -> (f64, f64, f64, f64, f64) {
 /// give clamped (continuous, but inconsistent) phases; [`check`] rejects those.
 #[inline]
 fn phases(d: &Dof, r: Reversal, t: f64) -> Phases {
+    if r.shape != Pattern::Reversal {
+        return coast_phases(d, r, t);
+    }
     let (j, am) = (d.jmax, d.amax);
     let (_, a0, _, af, _) = mirrored(d, r.sigma);
     let (v0, vf) = (r.sigma * d.start.v, r.sigma * d.target.v);
@@ -97,6 +164,62 @@ fn phases(d: &Dof, r: Reversal, t: f64) -> Phases {
         (j, pos((a3 - a2) / j)),
         (0.0, c3),
         (-j, pos((a3 - af) / j)),
+    ]
+}
+
+/// The phases of a free-coast member (coast level `r.a2`) of duration `t`: arc to the peak
+/// a1, coast ta at amax (when a1 saturates), arc to c, coast at c, arc to af. Out-of-domain
+/// levels give clamped phases; [`check`] rejects those.
+#[inline]
+fn coast_phases(d: &Dof, r: Reversal, t: f64) -> Phases {
+    let (j, am) = (d.jmax, d.amax);
+    let (v0, a0, vf, af, _) = mirrored(d, r.sigma);
+    let (dv, c) = (vf - v0, r.a2);
+    let back = matches!(r.shape, Pattern::CoastBack | Pattern::TailBack);
+    if matches!(r.shape, Pattern::TailBack | Pattern::TailOn) {
+        let t2 = (a0 - c) / j;
+        let t4 = if back { af - c } else { c - af } / j;
+        let pos = |x: f64| x.max(0.0);
+        return [
+            (-j, pos(t2)),
+            (0.0, pos(t - pos(t2) - pos(t4))),
+            (if back { j } else { -j }, pos(t4)),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (0.0, 0.0),
+        ];
+    }
+    // a1² − 2c·a1 + B = 0 from the duration and velocity conditions (docs above); the peak is
+    // the root above c.
+    let disc = if back {
+        j * dv - j * c * t - c * (a0 - af) - 0.5 * (af * af - a0 * a0)
+    } else {
+        c * c - j * c * t - c * (a0 + af) + 0.5 * (a0 * a0 + af * af) + j * dv
+    };
+    let mut a1 = c + disc.max(0.0).sqrt();
+    let mut ta = 0.0;
+    if a1 > am && am > c {
+        a1 = am;
+        // The same conditions with the peak held at amax for ta.
+        ta = if back {
+            dv - (2.0 * am * am - a0 * a0 + af * af) / (2.0 * j) - c * c / j - c * t
+                + c * (2.0 * am - a0 + af) / j
+        } else {
+            dv - (2.0 * am * am - a0 * a0 - af * af) / (2.0 * j) - c * t
+                + c * (2.0 * am - a0 - af) / j
+        } / (am - c);
+    }
+    let (t1, t2) = ((a1 - a0) / j, (a1 - c) / j);
+    let t4 = if back { af - c } else { c - af } / j;
+    let pos = |x: f64| x.max(0.0);
+    let tc = t - pos(t1) - pos(ta) - pos(t2) - pos(t4);
+    [
+        (j, pos(t1)),
+        (0.0, pos(ta)),
+        (-j, pos(t2)),
+        (0.0, pos(tc)),
+        (if back { j } else { -j }, pos(t4)),
+        (0.0, 0.0),
     ]
 }
 
@@ -169,12 +292,7 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
         // Breakpoints in a2 where the branch structure changes.
         let mut br = [0.0f64; 11];
         let mut nb = 0;
-        let mut add = |x: f64| {
-            if x.is_finite() && nb < br.len() {
-                br[nb] = x.clamp(-am, am);
-                nb += 1;
-            }
-        };
+        let mut add = |x: f64| push_clamped(&mut br, &mut nb, x, am);
         add(-am);
         add(am);
         add(0.0);
@@ -192,16 +310,64 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                 add((c - l * l - (s - l) * (s - l)) / den);
             }
         }
-        let br = &mut br[..nb];
-        // Insertion sort (at most 11 values; the std sorts may allocate scratch space).
-        for i in 1..br.len() {
-            let mut k = i;
-            while k > 0 && br[k - 1] > br[k] {
-                br.swap(k - 1, k);
-                k -= 1;
+        let br = sort_small(&mut br[..nb]);
+        // The coast patterns' kinks in the level c: the ends, a0 and af; where the back
+        // pattern's peak discriminant vanishes (linear) and its peak reaches amax
+        // (quadratic); where the on pattern's discriminant vanishes (quadratic) and its peak
+        // reaches amax (linear).
+        let dv = vf - v0;
+        let (wb, won) = (t * j + a0 - af, t * j + a0 + af);
+        let mut brc = [0.0f64; 24];
+        let mut nc = 0;
+        let mut addc = |x: f64| push_clamped(&mut brc, &mut nc, x, am);
+        for x in [-am, am, a0, af] {
+            addc(x);
+        }
+        // A discriminant's zero is a square-root edge of the residual, steep enough to hide
+        // two roots within one sampling interval: (edge, side of the domain).
+        let mut edges = [(f64::NAN, 0.0); 3];
+        if wb != 0.0 {
+            edges[0] = ((j * dv - 0.5 * (af * af - a0 * a0)) / wb, -wb.signum());
+        }
+        let qon = won * won - 2.0 * (a0 * a0 + af * af + 2.0 * j * dv);
+        if qon >= 0.0 {
+            edges[1] = (0.5 * (won - qon.sqrt()), -1.0);
+            edges[2] = (0.5 * (won + qon.sqrt()), 1.0);
+        }
+        if 2.0 * am != won {
+            addc((am * am - 0.5 * (a0 * a0 + af * af) - j * dv) / (2.0 * am - won));
+        }
+        let pb = wb - 2.0 * am;
+        let db = pb * pb - 4.0 * (am * am + 0.5 * (af * af - a0 * a0) - j * dv);
+        if db >= 0.0 {
+            addc(0.5 * (-pb - db.sqrt()));
+            addc(0.5 * (-pb + db.sqrt()));
+        }
+        // Each edge, and points ever closer to it inside its domain.
+        for (e, side) in edges {
+            if e.is_finite() && e.abs() < am {
+                addc(e);
+                for off in [1e-1, 1e-2, 1e-3, 1e-4] {
+                    let x = e + side * off * am;
+                    if x.abs() < am {
+                        addc(x);
+                    }
+                }
             }
         }
-        for first_big in [true, false] {
+        let brc = sort_small(&mut brc[..nc]);
+        let members = [
+            (Pattern::Reversal, true),
+            (Pattern::Reversal, false),
+            (Pattern::CoastBack, true),
+            (Pattern::CoastOn, true),
+        ];
+        for (shape, first_big) in members {
+            let (br, sh): (&[f64], &Shape) = if shape == Pattern::Reversal {
+                (br, &REVERSAL_SHAPE)
+            } else {
+                (brc, &COAST_SHAPE)
+            };
             let mut f = |x: Param| {
                 residual(
                     d,
@@ -209,22 +375,60 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                         sigma,
                         first_big,
                         a2: x.x(),
+                        shape,
                     },
                     t,
                 )
             };
             let mut roots = Roots::default();
             // No monotone part is known: every piece is sampled.
-            find_roots_piecewise(&mut f, None, br, &REVERSAL_SHAPE, tol, touch, &mut roots);
+            find_roots_piecewise(&mut f, None, br, sh, tol, touch, &mut roots);
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,
                     first_big,
                     a2: x.x(),
+                    shape,
                 };
                 if check(d, r, t) {
                     return Some(r);
                 }
+            }
+        }
+        // The coast patterns' tails, in closed form: with the first arc −J from a0 to c and
+        // the coast tc the rest of T, the velocity condition is quadratic in c (back) or
+        // linear (on). The re-plan loop lands on these from its own output.
+        let qb = t * j - a0 - af;
+        let cb = 0.5 * (a0 * a0 + af * af) - j * dv;
+        let disc = qb * qb - 4.0 * cb;
+        let den = t - (a0 - af) / j;
+        let tails = [
+            (Pattern::TailBack, 0.5 * (-qb + disc.max(0.0).sqrt())),
+            (Pattern::TailBack, 0.5 * (-qb - disc.max(0.0).sqrt())),
+            (
+                Pattern::TailOn,
+                (dv - (a0 * a0 - af * af) / (2.0 * j)) / den,
+            ),
+            // Already in the coast: c is a0 itself (the solved c differs by rounding).
+            (Pattern::TailBack, a0),
+            (Pattern::TailOn, a0),
+        ];
+        // Coast patterns whose peak is the coast level itself (D = 0: +J, coast c, ±J): the
+        // edges above, isolated members that a search only brackets by luck.
+        let level_peaks = [
+            (Pattern::CoastBack, edges[0].0),
+            (Pattern::CoastOn, edges[1].0),
+            (Pattern::CoastOn, edges[2].0),
+        ];
+        for (shape, c) in tails.into_iter().chain(level_peaks) {
+            let r = Reversal {
+                sigma,
+                first_big: true,
+                a2: c,
+                shape,
+            };
+            if c.is_finite() && check(d, r, t) {
+                return Some(r);
             }
         }
     }
