@@ -45,7 +45,7 @@
 
 use super::family::Dof;
 use super::profile::{Profile, Pva};
-use super::roots::{Param, Roots, Shape, find_roots_piecewise};
+use super::roots::{Param, Roots, Shape, find_roots, find_roots_piecewise};
 
 /// Nothing is known of the reversal family's shape: every piece is sampled, densely. On
 /// 1.85 M seeded random cases, 6 intervals missed the shortest common duration in 6 of them
@@ -56,11 +56,12 @@ const REVERSAL_SHAPE: Shape = Shape {
     samples: 12,
     ..Shape::UNKNOWN
 };
-/// The free-coast patterns' sampling: their pieces are many and narrow near the edges.
-const COAST_SHAPE: Shape = Shape {
-    samples: 12,
-    ..Shape::UNKNOWN
-};
+/// Sampling intervals of a free-coast piece away from the square-root edges.
+const COAST_SAMPLES: usize = 12;
+/// Sampling intervals of a free-coast piece between an edge and its refinement points.
+const EDGE_SAMPLES: usize = 8;
+/// Refinement points inside each square-root edge, in units of amax, outermost first.
+const EDGE_REFINEMENT: [f64; 4] = [1e-1, 1e-2, 1e-3, 1e-4];
 use super::step1::{pos_tol, touch_tol};
 
 /// Which jerk pattern a member follows.
@@ -347,7 +348,7 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
         for (e, side) in edges {
             if e.is_finite() && e.abs() < am {
                 addc(e);
-                for off in [1e-1, 1e-2, 1e-3, 1e-4] {
+                for off in EDGE_REFINEMENT {
                     let x = e + side * off * am;
                     if x.abs() < am {
                         addc(x);
@@ -363,11 +364,6 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
             (Pattern::CoastOn, true),
         ];
         for (shape, first_big) in members {
-            let (br, sh): (&[f64], &Shape) = if shape == Pattern::Reversal {
-                (br, &REVERSAL_SHAPE)
-            } else {
-                (brc, &COAST_SHAPE)
-            };
             let mut f = |x: Param| {
                 residual(
                     d,
@@ -381,8 +377,31 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                 )
             };
             let mut roots = Roots::default();
-            // No monotone part is known: every piece is sampled.
-            find_roots_piecewise(&mut f, None, br, sh, tol, touch, &mut roots);
+            if shape == Pattern::Reversal {
+                // No monotone part is known: every piece is sampled.
+                find_roots_piecewise(&mut f, None, br, &REVERSAL_SHAPE, tol, touch, &mut roots);
+            } else {
+                // The pieces between an edge and its refinement points are narrow and the
+                // residual there is close to a + b·√(distance): a few samples do.
+                let near = |x: f64| {
+                    edges
+                        .iter()
+                        .any(|&(e, _)| (x - e).abs() <= EDGE_REFINEMENT[0] * am * (1.0 + 1e-9))
+                };
+                let mut f_end = None;
+                for w in brc.windows(2) {
+                    let (lo, hi) = (w[0], w[1]);
+                    if hi <= lo {
+                        continue;
+                    }
+                    let n = if near(lo) && near(hi) {
+                        EDGE_SAMPLES
+                    } else {
+                        COAST_SAMPLES
+                    };
+                    f_end = Some(find_roots(&mut f, lo, hi, n, tol, touch, &mut roots, f_end));
+                }
+            }
             for x in roots.as_slice() {
                 let r = Reversal {
                     sigma,
