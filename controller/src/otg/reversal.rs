@@ -27,7 +27,7 @@
 //! (+J, [coast at amax], −J, coast at a level c below the limit, ±J), mirrored by σ. Ruckig
 //! synchronizes with them where neither the cruise family nor the reversal reaches the
 //! duration: a random campaign against Ruckig found 533 of 1.51 M cases up to 5× longer
-//! without them (docs/otg.md). For a given c the duration and velocity conditions give the
+//! without them, and 9 (up to 1.27×) with them (docs/otg.md). For a given c the duration and velocity conditions give the
 //! peak in closed form, a1 = c + √D with D linear (back: the last arc turns, +J) or
 //! quadratic (on: it continues, −J) in c. A peak beyond amax saturates with a coast ta from
 //! one linear equation. The position is again a function of c alone, and candidates pass the
