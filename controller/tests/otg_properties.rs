@@ -404,27 +404,34 @@ fn reversal_solves_at_blocked_durations_find_the_shortest_common_duration() {
             r#"{"id": 333026, "kind": "regression", "dofs": 3, "p0": [-2.553936335857543, -1.9381504546010488, 0.4342003863447328], "v0": [0.0, 0.0, -0.622857413443121], "a0": [-17.291734169224018, -4.313489864997243, 0.0], "p1": [-2.5462681827803846, -1.951365769204701, 0.43420040701758333], "v1": [-0.39937736966440884, 0.0, 0.622857413443121], "a1": [0.0, 7.6689299979487995, 0.0], "vmax": [0.4657884176256105, 2.154460587632427, 0.622857413443121], "amax": [18.99696079828958, 15.29596845835939, 19.472501864018422], "jmax": [985.4062454883153, 968.8878986967159, 367.78277394397367], "sample_dt": 100.0}"#,
         ),
     ];
-    let mut traj = Trajectory::default();
     for (id, expected, line) in cases {
-        let case: controller::otg::eval::Case = serde_json::from_str(line).unwrap();
-        let inp = case.input().unwrap();
-        calculate(&inp, &mut traj).unwrap();
-        let t = traj.duration();
-        assert!(
-            (t - expected).abs() <= 1e-9 * expected,
-            "case {id}: {t} instead of {expected}"
-        );
-        let fe = final_error(&traj, &inp);
-        assert!(
-            fe.p <= 1e-8 && fe.v <= 1e-8 && fe.a <= 1e-10,
-            "case {id}: {fe:?}"
-        );
-        let sm = sampled_max(&traj, &inp, 1e-4);
-        assert!(
-            sm.v <= 1.0 + 1e-9 && sm.a <= 1.0 + 1e-9 && sm.j <= 1.0 + 1e-9,
-            "case {id}: {sm:?}"
-        );
+        assert_synchronizes_at(line, id, expected);
     }
+}
+
+/// Calculates the case in the JSON `line` (id `id`) and checks its common duration against
+/// `expected` (within 1e-9 relative), its final state, and its limits sampled at 0.1 ms.
+fn assert_synchronizes_at(line: &str, id: u64, expected: f64) {
+    let case: controller::otg::eval::Case = serde_json::from_str(line).unwrap();
+    assert_eq!(case.id, id);
+    let inp = case.input().unwrap();
+    let mut traj = Trajectory::default();
+    calculate(&inp, &mut traj).unwrap();
+    let t = traj.duration();
+    assert!(
+        (t - expected).abs() <= 1e-9 * expected,
+        "case {id}: {t} instead of {expected}"
+    );
+    let fe = final_error(&traj, &inp);
+    assert!(
+        fe.p <= 1e-8 && fe.v <= 1e-8 && fe.a <= 1e-10,
+        "case {id}: {fe:?}"
+    );
+    let sm = sampled_max(&traj, &inp, 1e-4);
+    assert!(
+        sm.v <= 1.0 + 1e-9 && sm.a <= 1.0 + 1e-9 && sm.j <= 1.0 + 1e-9,
+        "case {id}: {sm:?}"
+    );
 }
 
 /// Non-limiting joints whose profile at the common duration coasts at an acceleration below
@@ -444,26 +451,8 @@ fn free_coast_profiles_synchronize_at_ruckigs_duration() {
         (452083, 0.42001428980049516),
     ];
     let text = std::fs::read_to_string(&p).unwrap();
-    let mut traj = Trajectory::default();
+    assert_eq!(text.lines().count(), expected.len());
     for (line, (id, t_ruckig)) in text.lines().zip(expected) {
-        let case: controller::otg::eval::Case = serde_json::from_str(line).unwrap();
-        assert_eq!(case.id, id);
-        let inp = case.input().unwrap();
-        calculate(&inp, &mut traj).unwrap();
-        let t = traj.duration();
-        assert!(
-            (t - t_ruckig).abs() <= 1e-9 * t_ruckig,
-            "case {id}: {t} instead of {t_ruckig}"
-        );
-        let fe = final_error(&traj, &inp);
-        assert!(
-            fe.p <= 1e-8 && fe.v <= 1e-8 && fe.a <= 1e-10,
-            "case {id}: {fe:?}"
-        );
-        let sm = sampled_max(&traj, &inp, 1e-4);
-        assert!(
-            sm.v <= 1.0 + 1e-9 && sm.a <= 1.0 + 1e-9 && sm.j <= 1.0 + 1e-9,
-            "case {id}: {sm:?}"
-        );
+        assert_synchronizes_at(line, id, t_ruckig);
     }
 }

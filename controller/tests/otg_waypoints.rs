@@ -179,6 +179,22 @@ fn run_ticks(
     st
 }
 
+/// Runs `ticks.0` checked ticks, brakes, runs `ticks.1` more and resumes: the last state.
+fn brake_in_between(
+    timer: &mut PathTimer,
+    traj: &WaypointTrajectory,
+    ticks: (usize, usize),
+    lc: &mut LimitCheck,
+    inp: &WaypointInput,
+    tol: f64,
+) -> KinState {
+    run_ticks(timer, traj, ticks.0, lc, inp, tol);
+    timer.brake(traj);
+    let st = run_ticks(timer, traj, ticks.1, lc, inp, tol);
+    timer.resume(traj);
+    st
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -330,25 +346,9 @@ fn braking_at_random_times_rests_on_the_path_where_predicted_and_resume_finishes
         }
         timer.resume(&traj);
         // Brake once more during the resume, then resume again.
+        let ticks = (rng.random_range(1..400), rng.random_range(1..600));
         let tol = DELTA * (1.0 + 1e-9);
-        run_ticks(
-            &mut timer,
-            &traj,
-            rng.random_range(1..400),
-            &mut lc,
-            &inp,
-            tol,
-        );
-        timer.brake(&traj);
-        st = run_ticks(
-            &mut timer,
-            &traj,
-            rng.random_range(1..600),
-            &mut lc,
-            &inp,
-            tol,
-        );
-        timer.resume(&traj);
+        st = brake_in_between(&mut timer, &traj, ticks, &mut lc, &inp, tol);
         let mut guard = 0;
         while !timer.is_finished() {
             st = timer.advance(&traj, DT);
@@ -490,24 +490,8 @@ fn a_straight_path_times_and_brakes_like_a_line_without_a_reserve() {
         }
         assert!(deviation(&inp, &st.position) < 1e-12);
         // Brake during the resume, then resume again to the end.
-        run_ticks(
-            &mut timer,
-            &traj,
-            rng.random_range(1..300),
-            &mut lc,
-            &inp,
-            1e-12,
-        );
-        timer.brake(&traj);
-        st = run_ticks(
-            &mut timer,
-            &traj,
-            rng.random_range(1..300),
-            &mut lc,
-            &inp,
-            1e-12,
-        );
-        timer.resume(&traj);
+        let ticks = (rng.random_range(1..300), rng.random_range(1..300));
+        st = brake_in_between(&mut timer, &traj, ticks, &mut lc, &inp, 1e-12);
         let mut guard = 0;
         while !timer.is_finished() {
             st = timer.advance(&traj, DT);
