@@ -388,10 +388,20 @@ pub fn solve(d: &Dof, t: f64) -> Option<Reversal> {
                         .iter()
                         .any(|&(e, _)| (x - e).abs() <= EDGE_REFINEMENT[0] * am * (1.0 + 1e-9))
                 };
+                // The last arc runs from c to af: up for the back pattern (c <= af), down for
+                // the on pattern (c >= af). Beyond that its phases are clamped and
+                // inconsistent, so the search stays on its side of af (a breakpoint).
+                let afc = af.clamp(-am, am);
                 let mut f_end = None;
                 for w in brc.windows(2) {
                     let (lo, hi) = (w[0], w[1]);
-                    if hi <= lo {
+                    let side = if shape == Pattern::CoastBack {
+                        hi <= afc
+                    } else {
+                        lo >= afc
+                    };
+                    if hi <= lo || !side {
+                        f_end = None;
                         continue;
                     }
                     let n = if near(lo) && near(hi) {
