@@ -33,8 +33,9 @@
 //! one linear equation. The position is again a function of c alone, and candidates pass the
 //! same integration check.
 //!
-//! Their search runs on its own breakpoints in c: ±amax, a0, af, where a peak reaches amax,
-//! and where a peak discriminant vanishes. A vanishing discriminant is a square-root edge of
+//! Their search runs on its own breakpoints in c, each pattern on its side of af (its last
+//! arc rises to af from below for back, falls to it for on): ±amax, a0, af, where a peak
+//! reaches amax, and where a peak discriminant vanishes. A vanishing discriminant is a square-root edge of
 //! the residual, steep enough that a root beside it and another one further in fall into one
 //! sampling interval (re-plan cases 477657, 668755, 924140), so points 10⁻¹ to 10⁻⁴·amax
 //! inside each edge are breakpoints too. The members exactly at those edges (the peak is the
