@@ -19,7 +19,7 @@
 //! between the two segments, so its distance to the polyline is a 2-D problem once the
 //! weighted Gram matrix of `e1, e2` is known.
 
-use super::profile::Profile;
+use super::profile::{Profile, Pva};
 use super::transfer::transfer;
 
 /// Number of samples over one blend for the deviation bound.
@@ -47,13 +47,7 @@ pub struct CornerGeometry {
 /// # Returns
 /// The profile from (0, 0, 0) to (T/2, 1, 0); its duration is T.
 pub fn fraction_profile(a_lim: f64, j_lim: f64) -> Profile {
-    let tr = transfer(0.0, 0.0, 1.0, j_lim, a_lim);
-    let mut p = Profile::default();
-    // Three pushes into an empty profile of capacity 10 cannot exhaust it.
-    let _ = p.push(tr.j, tr.t[0]);
-    let _ = p.push(0.0, tr.t[1]);
-    let _ = p.push(-tr.j, tr.t[2]);
-    p
+    Profile::of_transfer(Pva::default(), &transfer(0.0, 0.0, 1.0, j_lim, a_lim))
 }
 
 /// Weighted distance of the planar point `x·e1 + y·e2` (relative to the corner, x ≤ 0 ≤ y)

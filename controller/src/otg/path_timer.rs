@@ -40,7 +40,7 @@
 
 use super::profile::{Profile, Pva};
 use super::sync::{Trajectory, calculate};
-use super::transfer::transfer;
+use super::transfer::{Transfer, transfer};
 use super::types::{Input, Joints, KinState, MAX_DOFS};
 use super::waypoints::WaypointTrajectory;
 
@@ -344,16 +344,12 @@ impl PathTimer {
 
     fn start_scale(&mut self, target: f64) {
         let tr = transfer(self.sigma, self.sigma_dot, target, self.e, self.d);
-        let mut p = Profile::new(Pva {
+        let start = Pva {
             p: 0.0,
             v: self.sigma,
             a: self.sigma_dot,
-        });
-        // Three pushes into an empty profile of capacity 10 cannot exhaust it.
-        let _ = p.push(tr.j, tr.t[0]);
-        let _ = p.push(0.0, tr.t[1]);
-        let _ = p.push(-tr.j, tr.t[2]);
-        self.scale = p;
+        };
+        self.scale = Profile::of_transfer(start, &tr);
         self.s0 = self.s;
         self.tau = 0.0;
     }
@@ -374,8 +370,7 @@ impl PathTimer {
             let r = match self.phase {
                 PathPhase::Resuming => {
                     let now = lm.now();
-                    let [_, a, j] = traj.piece(lm.piece).scalar;
-                    now.p + transfer(now.v, now.a, 0.0, j, a).dist
+                    now.p + stop_on_line(traj, lm.piece, now).dist
                 }
                 PathPhase::Braking => lm.prof.last().p,
                 _ => lm.now().p,
@@ -390,11 +385,7 @@ impl PathTimer {
                 if let (PathPhase::Running, Some(i)) = (self.phase, traj.full_line_at(self.s)) {
                     let p = traj.piece(i);
                     let now = p.profile.at(self.s - p.t0);
-                    on_line(
-                        i,
-                        now.p + transfer(now.v, now.a, 0.0, p.scalar[2], p.scalar[1]).dist,
-                        out,
-                    );
+                    on_line(i, now.p + stop_on_line(traj, i, now).dist, out);
                     return;
                 }
                 let stop = self.s + transfer(self.sigma, self.sigma_dot, 0.0, self.e, self.d).dist;
@@ -410,17 +401,16 @@ impl PathTimer {
 }
 
 /// The time-optimal stop of full line piece `i`'s arc length from `now`, under its limits.
-fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
+fn stop_on_line(traj: &WaypointTrajectory, i: usize, now: Pva) -> Transfer {
     let [_, a, j] = traj.piece(i).scalar;
-    let tr = transfer(now.v, now.a, 0.0, j, a);
-    let mut prof = Profile::new(now);
-    // Three pushes into an empty profile of capacity 10 cannot exhaust it.
-    let _ = prof.push(tr.j, tr.t[0]);
-    let _ = prof.push(0.0, tr.t[1]);
-    let _ = prof.push(-tr.j, tr.t[2]);
+    transfer(now.v, now.a, 0.0, j, a)
+}
+
+/// That stop as the motion of the line piece.
+fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
     LineMotion {
         piece: i,
-        prof,
+        prof: Profile::of_transfer(now, &stop_on_line(traj, i, now)),
         tau: 0.0,
     }
 }

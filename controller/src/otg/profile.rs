@@ -6,6 +6,8 @@
 //! once, exactly, when the profile is built, so evaluating it costs one short scan plus one
 //! cubic.
 
+use super::transfer::Transfer;
+
 /// Segment capacity of one joint's profile: 2 brake segments + 7 phases + 1 spare.
 pub const MAX_SEGMENTS: usize = 10;
 
@@ -67,6 +69,16 @@ impl Profile {
             last: start,
             duration: 0.0,
         }
+    }
+
+    /// The profile of one velocity transfer from `start`: its three phases (jerk σJ, 0, −σJ).
+    pub fn of_transfer(start: Pva, tr: &Transfer) -> Profile {
+        let mut p = Profile::new(start);
+        // Three pushes into an empty profile of capacity MAX_SEGMENTS cannot exhaust it.
+        let _ = p.push(tr.j, tr.t[0]);
+        let _ = p.push(0.0, tr.t[1]);
+        let _ = p.push(-tr.j, tr.t[2]);
+        p
     }
 
     /// Appends a segment of jerk `j` lasting `t`. Non-positive durations are skipped (tiny

@@ -290,8 +290,6 @@ struct ChainInput<'a> {
     /// The same without it, for line pieces from rest to rest.
     slim_full: &'a [[f64; 3]; MAX_WAYPOINTS],
     corner: &'a [Corner; MAX_WAYPOINTS],
-    /// Candidate speeds per corner (0 is rest; duplicates are skipped).
-    cand: &'a [[f64; CANDIDATES]; MAX_WAYPOINTS],
 }
 
 impl ChainInput<'_> {
@@ -321,6 +319,15 @@ impl ChainInput<'_> {
         }
     }
 
+    /// Whether segment `i` leaves room between its blends for a monotone speed change from
+    /// `va` to `vb`, whose shortest distance is `(va + vb)/2 · T_transfer`.
+    fn long_enough(&self, i: usize, va: f64, vb: f64) -> bool {
+        let (ha, hb) = self.half_lengths(i, va, vb);
+        let [_, amax, jmax] = self.limits(i, va, vb);
+        let need = min_distance(va, vb, amax, jmax) * (1.0 + 1e-9) + ha + hb;
+        need <= self.len[i] * (1.0 - 1e-12)
+    }
+
     /// The line piece of segment `i` from speed `va` to `vb`, or `None` when the segment is
     /// too short for a monotone speed change between its blends (it would leave the
     /// segment).
@@ -331,13 +338,13 @@ impl ChainInput<'_> {
         vb: f64,
         one: &mut Trajectory,
     ) -> Result<Option<Profile>, OtgError> {
+        if !self.long_enough(i, va, vb) {
+            return Ok(None);
+        }
         let (ha, hb) = self.half_lengths(i, va, vb);
         let len = self.len[i];
         let rem = len - ha - hb;
         let [vmax, amax, jmax] = self.limits(i, va, vb);
-        if rem < 0.0 || min_distance(va, vb, amax, jmax) * (1.0 + 1e-9) > rem * (1.0 - 1e-12) {
-            return Ok(None);
-        }
         let mut inp = Input {
             dofs: 1,
             ..Input::default()
@@ -362,11 +369,13 @@ impl ChainInput<'_> {
             .map_or(f64::INFINITY, |p| p.duration()))
     }
 
-    /// Sets `speed` to the candidates with the shortest total duration (line pieces plus
+    /// Sets `speed` to the candidates `cand` (per corner; 0 is rest, duplicates are skipped)
+    /// with the shortest total duration (line pieces plus
     /// blends): dynamic programming over the corners, one state per candidate. Rest at
     /// every corner is always feasible, so a choice always exists.
     fn choose(
         &self,
+        cand: &[[f64; CANDIDATES]; MAX_WAYPOINTS],
         speed: &mut [f64; MAX_WAYPOINTS],
         one: &mut Trajectory,
     ) -> Result<(), OtgError> {
@@ -378,8 +387,8 @@ impl ChainInput<'_> {
         let mut from = [[0u8; CANDIDATES]; MAX_WAYPOINTS];
         for c in 0..corners {
             for m in 0..CANDIDATES {
-                let v = self.cand[c][m];
-                if self.cand[c][..m].contains(&v) {
+                let v = cand[c][m];
+                if cand[c][..m].contains(&v) {
                     continue;
                 }
                 let blend = self.corner[c].blend_time(v);
@@ -392,7 +401,7 @@ impl ChainInput<'_> {
                     if !prev.is_finite() {
                         continue;
                     }
-                    let total = prev + self.line_time(c, self.cand[c - 1][p], v, one)? + blend;
+                    let total = prev + self.line_time(c, cand[c - 1][p], v, one)? + blend;
                     if total < best[c][m] {
                         best[c][m] = total;
                         from[c][m] = p as u8;
@@ -404,15 +413,14 @@ impl ChainInput<'_> {
         let (mut pick, mut total) = (CANDIDATES - 1, f64::INFINITY);
         for m in 0..CANDIDATES {
             if best[last][m].is_finite() {
-                let t =
-                    best[last][m] + self.line_time(self.nseg - 1, self.cand[last][m], 0.0, one)?;
+                let t = best[last][m] + self.line_time(self.nseg - 1, cand[last][m], 0.0, one)?;
                 if t < total {
                     (pick, total) = (m, t);
                 }
             }
         }
         for c in (0..corners).rev() {
-            speed[c] = self.cand[c][pick];
+            speed[c] = cand[c][pick];
             pick = from[c][pick] as usize;
         }
         Ok(())
@@ -630,6 +638,13 @@ impl WaypointTrajectory {
         }
         let vmax_corner = speed;
         let mut one = Trajectory::default();
+        let chain = ChainInput {
+            nseg,
+            len: &len,
+            slim: &slim,
+            slim_full: &slim_full,
+            corner: &corner,
+        };
         // First, a feasible choice close to the largest speeds: make every segment long
         // enough for its line piece, and re-check the deviation of the final speeds (the
         // bisection's monotonicity is not relied on).
@@ -640,19 +655,7 @@ impl WaypointTrajectory {
                 for i in 0..nseg {
                     let va = if i > 0 { speed[i - 1] } else { 0.0 };
                     let vb = if i + 1 < nseg { speed[i] } else { 0.0 };
-                    let ha = if i > 0 {
-                        corner[i - 1].half_length(va)
-                    } else {
-                        0.0
-                    };
-                    let hb = if i + 1 < nseg {
-                        corner[i].half_length(vb)
-                    } else {
-                        0.0
-                    };
-                    let need =
-                        min_distance(va, vb, slim[i][1], slim[i][2]) * (1.0 + 1e-9) + ha + hb;
-                    if need <= len[i] * (1.0 - 1e-12) {
+                    if chain.long_enough(i, va, vb) {
                         continue;
                     }
                     changed = true;
@@ -693,15 +696,7 @@ impl WaypointTrajectory {
                 };
             }
         }
-        let chain = ChainInput {
-            nseg,
-            len: &len,
-            slim: &slim,
-            slim_full: &slim_full,
-            corner: &corner,
-            cand: &cand,
-        };
-        chain.choose(&mut speed, &mut one)?;
+        chain.choose(&cand, &mut speed, &mut one)?;
         // Build the pieces.
         let mut t = 0.0;
         for i in 0..nseg {
