@@ -9,7 +9,8 @@
 use core::fmt::Write;
 
 use shm_types::{
-    ArmMask, JOINTS_PER_ARM, Path, RobotLimits, ShmError, Text, ValidPath, ValidStep, validate_path,
+    ArmMask, JOINTS_PER_ARM, MAX_STEPS, Path, RobotLimits, ShmError, Text, ValidPath, ValidStep,
+    validate_path,
 };
 use sim_bridge::ArmId;
 use sim_bridge::collision::World;
@@ -24,11 +25,6 @@ use crate::machine::Refusal;
 pub const START_TOLERANCE: f64 = 1e-6;
 /// Joint-space resolution of the corridor check, in the weighted metric (the planner's).
 pub const CORRIDOR_RESOLUTION: f64 = 0.001;
-/// How far the executed trajectory may leave the polyline, in the weighted metric. The
-/// executor runs every segment as a straight line (`motion::Line`), so it is zero: the
-/// check covers the executed swept volume exactly, plus the sampling gap. (The planner
-/// inflates by the description's corridor `delta` as well, so its paths pass with margin.)
-pub const EXECUTED_DEVIATION: f64 = 0.0;
 /// How much finer a stretch is re-checked when a coarse sample fails only by its inflation.
 const FINE: f64 = 10.0;
 
@@ -254,111 +250,154 @@ fn weighted(weights: &[f64; 5], a: &Joints2, b: &Joints2) -> f64 {
     s.sqrt()
 }
 
+/// What the corridor check cleared.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// Per step, how far its executed trajectory may leave its polyline, in the weighted
+    /// metric: the setup's corridor δ for a move whose corridor is free when inflated by
+    /// it, else 0 (the move then runs exactly along its polyline, stopping at each corner,
+    /// and jaw steps always do).
+    pub deviation: [f64; MAX_STEPS],
+    /// The number of states checked (of the checks that cleared).
+    pub checked: usize,
+}
+
 /// Checks the corridor of every step: each straight joint segment sampled at
-/// [`CORRIDOR_RESOLUTION`], the moving arms inflated by the Cartesian bound of
-/// `EXECUTED_DEVIATION + resolution / 2` (every point of the segment lies within half a
-/// step of a sample), the needle following the jaws. A state where the needle falls out of
-/// its holder's jaw is refused as [`Rejection::DropsNeedle`]: no task lets go of it.
-///
-/// # Returns
-/// The number of states checked.
+/// [`CORRIDOR_RESOLUTION`], the moving arms inflated by the Cartesian bound of the step's
+/// deviation plus `resolution / 2` (every point of the segment lies within half a step of a
+/// sample), the needle following the jaws. A move is checked with the setup's corridor δ
+/// first, so the executor may blend its corners; when that inflated corridor collides, it is
+/// checked again with deviation 0 and runs exactly along its polyline (the planner's
+/// pass-through legs). A state where the needle falls out of its holder's jaw is refused as
+/// [`Rejection::DropsNeedle`]: no task lets go of it.
 pub fn check_corridor(
     vp: &ValidPath<'_>,
     world: &World,
     setpoint: &Joints2,
     placement: NeedlePlacement,
-) -> Result<usize, Rejection> {
+) -> Result<Clearance, Rejection> {
+    let delta = world.robot.setup.corridor.delta;
+    let mut checker = MotionChecker::new(world, *setpoint, placement.holder, placement);
+    if let Some(c) = checker.step(setpoint, ContactRule::default(), [0.0; 2]) {
+        return Err(Rejection::Collision {
+            step: 0,
+            pair: c.description,
+        });
+    }
+    let mut out = Clearance {
+        deviation: [0.0; MAX_STEPS],
+        checked: 0,
+    };
+    let mut q = *setpoint;
+    for (si, step) in vp.steps().enumerate() {
+        if matches!(step, ValidStep::Move { .. }) && delta > 0.0 {
+            let before = checker.clone();
+            match check_step(world, &mut checker, vp, si, &step, &q, delta) {
+                Ok(to) => {
+                    out.deviation[si] = delta;
+                    q = to;
+                    continue;
+                }
+                Err(Rejection::Collision { .. }) => checker = before,
+                Err(e) => return Err(e),
+            }
+        }
+        q = check_step(world, &mut checker, vp, si, &step, &q, 0.0)?;
+    }
+    out.checked = checker.checked();
+    Ok(out)
+}
+
+/// Checks one step's corridor from `q` with the executed `deviation`; returns where the
+/// step leaves the arms.
+fn check_step(
+    world: &World,
+    checker: &mut MotionChecker<'_>,
+    vp: &ValidPath<'_>,
+    si: usize,
+    step: &ValidStep,
+    q: &Joints2,
+    deviation: f64,
+) -> Result<Joints2, Rejection> {
     let setup = &world.robot.setup;
     let weights = setup.corridor.joint_weights;
     let res = CORRIDOR_RESOLUTION;
-    let bound = |arm: ArmId| cartesian_bound(setup, arm, EXECUTED_DEVIATION + 0.5 * res);
-    let fine_bound =
-        |arm: ArmId| cartesian_bound(setup, arm, EXECUTED_DEVIATION + 0.5 * res / FINE);
-    let mut checker = MotionChecker::new(world, *setpoint, placement.holder, placement);
-    let mut q = *setpoint;
-    let collide = |si: usize, c: sim_bridge::motion_check::MotionCollision| Rejection::Collision {
+    let coarse = |arm: ArmId| cartesian_bound(setup, arm, deviation + 0.5 * res);
+    let fine = |arm: ArmId| cartesian_bound(setup, arm, deviation + 0.5 * res / FINE);
+    let collide = |c: sim_bridge::motion_check::MotionCollision| Rejection::Collision {
         step: si,
         pair: c.description,
     };
-    if let Some(c) = checker.step(&q, ContactRule::default(), [0.0; 2]) {
-        return Err(collide(0, c));
+    let rule = contact_rule(step);
+    let mut inflate = [0.0; 2];
+    let mut fine_inflate = [0.0; 2];
+    let segments: usize = match *step {
+        ValidStep::Move { arms, count, .. } => {
+            for arm in arms.arms() {
+                inflate[arm.index()] = coarse(arm);
+                fine_inflate[arm.index()] = fine(arm);
+            }
+            count - 1
+        }
+        ValidStep::Jaw { arm, .. } => {
+            inflate[arm.index()] = coarse(arm);
+            fine_inflate[arm.index()] = fine(arm);
+            1
+        }
+    };
+    let mut from = *q;
+    let mut to = *q;
+    for seg in 0..segments {
+        match *step {
+            ValidStep::Move { arms, .. } => {
+                if let Some(w) = vp.waypoint(step, seg + 1) {
+                    scatter(arms, w, &mut to);
+                }
+            }
+            ValidStep::Jaw {
+                arm, target: jaw, ..
+            } => to[arm.index()][shm_types::JAW] = jaw,
+        }
+        let n = ((weighted(&weights, &from, &to) / res).ceil() as usize).max(1);
+        for k in 1..=n {
+            let s = k as f64 / n as f64;
+            let x = lerp(&from, &to, s);
+            let held = checker.holder();
+            let hit = checker.step(&x, rule, inflate);
+            if let (Holder::Arm(h), Holder::Free) = (held, checker.holder()) {
+                return Err(Rejection::DropsNeedle {
+                    step: si,
+                    holder: h,
+                    jaw: x[h.index()][shm_types::JAW],
+                });
+            }
+            if let Some(c) = hit {
+                // The inflation covers half a step on each side and may be the only
+                // contact (a pose that clears by less than it): cover that stretch again
+                // with ten times finer samples and a tenth of the sampling part.
+                let h = 1.0 / n as f64;
+                for m in 0..=FINE as usize {
+                    let t = (s - 0.5 * h + h * m as f64 / FINE).clamp(0.0, 1.0);
+                    if checker
+                        .peek(&lerp(&from, &to, t), rule, fine_inflate)
+                        .is_some()
+                    {
+                        return Err(collide(c));
+                    }
+                }
+            }
+        }
+        from = to;
     }
-    for (si, step) in vp.steps().enumerate() {
-        let rule = contact_rule(&step);
-        let mut target = q;
-        let mut inflate = [0.0; 2];
-        let segments: usize = match step {
-            ValidStep::Move { arms, count, .. } => {
-                for arm in arms.arms() {
-                    inflate[arm.index()] = bound(arm);
-                }
-                count - 1
-            }
-            ValidStep::Jaw { arm, .. } => {
-                inflate[arm.index()] = bound(arm);
-                1
-            }
-        };
-        for seg in 0..segments {
-            let from = q;
-            match step {
-                ValidStep::Move { arms, .. } => {
-                    if let Some(w) = vp.waypoint(&step, seg + 1) {
-                        scatter(arms, w, &mut target);
-                    }
-                }
-                ValidStep::Jaw {
-                    arm, target: jaw, ..
-                } => target[arm.index()][shm_types::JAW] = jaw,
-            }
-            let to = target;
-            let n = ((weighted(&weights, &from, &to) / res).ceil() as usize).max(1);
-            for k in 1..=n {
-                let s = k as f64 / n as f64;
-                let mut x = from;
-                for arm in 0..2 {
-                    for j in 0..5 {
-                        x[arm][j] = from[arm][j] + s * (to[arm][j] - from[arm][j]);
-                    }
-                }
-                let held = checker.holder();
-                let hit = checker.step(&x, rule, inflate);
-                if let (Holder::Arm(h), Holder::Free) = (held, checker.holder()) {
-                    return Err(Rejection::DropsNeedle {
-                        step: si,
-                        holder: h,
-                        jaw: x[h.index()][shm_types::JAW],
-                    });
-                }
-                if let Some(c) = hit {
-                    // The inflation covers half a step on each side and may be the only
-                    // contact (a pose that clears by less than it): cover that stretch
-                    // again with ten times finer samples and a tenth of the inflation.
-                    let fine = |arm: ArmId| {
-                        if inflate[arm.index()] > 0.0 {
-                            fine_bound(arm)
-                        } else {
-                            0.0
-                        }
-                    };
-                    let fine_inflate = [fine(ArmId::Needle), fine(ArmId::Gripper)];
-                    let h = 1.0 / n as f64;
-                    for m in 0..=FINE as usize {
-                        let t = (s - 0.5 * h + h * m as f64 / FINE).clamp(0.0, 1.0);
-                        let mut y = from;
-                        for arm in 0..2 {
-                            for j in 0..5 {
-                                y[arm][j] = from[arm][j] + t * (to[arm][j] - from[arm][j]);
-                            }
-                        }
-                        if checker.peek(&y, rule, fine_inflate).is_some() {
-                            return Err(collide(si, c));
-                        }
-                    }
-                }
-            }
-            q = to;
+    Ok(to)
+}
+
+fn lerp(from: &Joints2, to: &Joints2, s: f64) -> Joints2 {
+    let mut x = *from;
+    for arm in 0..2 {
+        for j in 0..5 {
+            x[arm][j] = from[arm][j] + s * (to[arm][j] - from[arm][j]);
         }
     }
-    Ok(checker.checked())
+    x
 }

@@ -18,17 +18,50 @@
 //! Allocation-free; one 1-DoF generator calculation when a line starts or brakes, otherwise
 //! one profile evaluation per tick.
 
-use shm_types::{
-    ArmMask, JAW, JOINTS_PER_ARM, MAX_STEPS, MAX_WAYPOINTS, Path, ValidPath, ValidStep,
-};
+use shm_types::{ArmMask, JAW, JOINTS_PER_ARM, MAX_STEPS, Path, ValidPath, ValidStep};
 use sim_bridge::ArmId;
 use sim_bridge::description::JointLimits as ArmLimits;
 use sim_bridge::plant::{JointState, Joints2};
 
 use crate::motion::{JointLimits, Line, Phase, Vector};
-use crate::otg::{KinState, MAX_DOFS, OtgError};
+use crate::otg::{
+    KinState, Limits, MAX_DOFS, OtgError, PathPhase, PathTimer, WaypointInput, WaypointTrajectory,
+};
 
-/// An accepted path as the executor keeps it: the raw path and its validated steps.
+/// The share of amax and jmax a blended move keeps free for braking along its path
+/// ([`WaypointInput::brake_reserve`]).
+pub const BRAKE_RESERVE: f64 = 0.2;
+
+/// What a program's timing takes besides the path itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Both arms' joint limits.
+    pub limits: [ArmLimits; 2],
+    /// The corridor metric's weight of each arm joint (the setup's
+    /// `corridor.joint_weights`).
+    pub weights: [f64; JOINTS_PER_ARM],
+    /// Per step, how far its trajectory may leave its polyline in that metric: what the
+    /// corridor check cleared ([`crate::accept::Clearance::deviation`]); 0 runs the step
+    /// exactly along its polyline.
+    pub deviation: [f64; MAX_STEPS],
+    /// [`WaypointInput::brake_reserve`] of blended moves.
+    pub brake_reserve: f64,
+}
+
+impl Timing {
+    /// Every step with the same allowed `deviation`, and the default brake reserve.
+    pub fn uniform(limits: [ArmLimits; 2], weights: [f64; JOINTS_PER_ARM], deviation: f64) -> Self {
+        Self {
+            limits,
+            weights,
+            deviation: [deviation; MAX_STEPS],
+            brake_reserve: BRAKE_RESERVE,
+        }
+    }
+}
+
+/// An accepted path as the executor keeps it: the raw path, its validated steps and each
+/// move's trajectory.
 #[derive(Debug, Clone)]
 pub struct Program {
     /// The path, copied out of shared memory.
@@ -37,33 +70,30 @@ pub struct Program {
     pub steps: [Option<ValidStep>; MAX_STEPS],
     /// Number of steps.
     pub n_steps: usize,
-    /// The nominal duration of each line, rest to rest (moves: one per segment, flattened
-    /// in step order; jaw steps: one each, dwell excluded).
-    pub line_durations: [f64; MAX_WAYPOINTS + MAX_STEPS],
+    /// Each move step's trajectory through its waypoints, by step index (about 360 KB each,
+    /// so the program lives in a preallocated box).
+    moves: Box<[WaypointTrajectory]>,
+    /// Scratch space for planning a move (it holds 256 waypoints of 10 joints).
+    input: Box<WaypointInput>,
+    /// The nominal duration of each step, dwell excluded.
+    pub step_durations: [f64; MAX_STEPS],
+    /// Each move step's largest deviation from its polyline, in the corridor metric.
+    pub deviations: [f64; MAX_STEPS],
     /// The path's nominal duration, dwells included.
     pub duration: f64,
 }
 
 impl Program {
     /// A program from a validated path, with its nominal timing; fails if the generator
-    /// refuses a line (then the path is rejected).
+    /// refuses a step (then the path is rejected).
     pub fn new(
         path: &Path,
         vp: &ValidPath<'_>,
-        limits: &[ArmLimits; 2],
+        timing: &Timing,
         start: &Joints2,
     ) -> Result<Box<Self>, (usize, OtgError)> {
-        let mut p = Box::new(Self {
-            path: *path,
-            steps: [None; MAX_STEPS],
-            n_steps: vp.len(),
-            line_durations: [0.0; MAX_WAYPOINTS + MAX_STEPS],
-            duration: 0.0,
-        });
-        for (i, s) in vp.steps().enumerate() {
-            p.steps[i] = Some(s);
-        }
-        p.retime(limits, start)?;
+        let mut p = Self::blank(path);
+        p.fill(path, vp, timing, start)?;
         Ok(p)
     }
 
@@ -73,7 +103,12 @@ impl Program {
             path: *empty,
             steps: [None; MAX_STEPS],
             n_steps: 0,
-            line_durations: [0.0; MAX_WAYPOINTS + MAX_STEPS],
+            moves: (0..MAX_STEPS)
+                .map(|_| WaypointTrajectory::default())
+                .collect(),
+            input: Box::default(),
+            step_durations: [0.0; MAX_STEPS],
+            deviations: [0.0; MAX_STEPS],
             duration: 0.0,
         })
     }
@@ -83,7 +118,7 @@ impl Program {
         &mut self,
         path: &Path,
         vp: &ValidPath<'_>,
-        limits: &[ArmLimits; 2],
+        timing: &Timing,
         start: &Joints2,
     ) -> Result<(), (usize, OtgError)> {
         self.path = *path;
@@ -92,35 +127,33 @@ impl Program {
         for (i, s) in vp.steps().enumerate() {
             self.steps[i] = Some(s);
         }
-        self.retime(limits, start)
+        self.retime(timing, start)
     }
 
-    fn retime(
-        &mut self,
-        limits: &[ArmLimits; 2],
-        start: &Joints2,
-    ) -> Result<(), (usize, OtgError)> {
+    /// Move step `step`'s trajectory (a default, empty one for other steps).
+    pub fn trajectory(&self, step: usize) -> Option<&WaypointTrajectory> {
+        self.moves.get(step)
+    }
+
+    fn retime(&mut self, timing: &Timing, start: &Joints2) -> Result<(), (usize, OtgError)> {
         let mut q = *start;
-        let mut li = 0;
         let mut total = 0.0;
+        self.step_durations = [0.0; MAX_STEPS];
+        self.deviations = [0.0; MAX_STEPS];
         for si in 0..self.n_steps {
             let Some(step) = self.steps[si] else { continue };
-            match step {
+            let d = match step {
                 ValidStep::Move {
                     arms, first, count, ..
                 } => {
-                    let lim = composite_limits(arms, limits);
                     let dofs = arms.composite_len();
-                    for seg in 0..count - 1 {
-                        let a = pad(&self.path.waypoints[first + seg][..dofs]);
-                        let b = pad(&self.path.waypoints[first + seg + 1][..dofs]);
-                        let line = Line::new(dofs, &a, &b, &lim).map_err(|e| (si, e))?;
-                        self.line_durations[li] = line.nominal_duration();
-                        total += line.nominal_duration();
-                        li += 1;
-                    }
+                    move_input(&self.path, arms, first, count, timing, si, &mut self.input);
+                    let traj = &mut self.moves[si];
+                    WaypointTrajectory::plan(&self.input, traj).map_err(|e| (si, e))?;
+                    self.deviations[si] = traj.max_deviation();
                     let last = &self.path.waypoints[first + count - 1][..dofs];
                     crate::accept::scatter(arms, last, &mut q);
+                    traj.duration()
                 }
                 ValidStep::Jaw {
                     arm,
@@ -128,19 +161,53 @@ impl Program {
                     dwell_s,
                     ..
                 } => {
-                    let lim = jaw_limits(arm, limits);
+                    let lim = jaw_limits(arm, &timing.limits);
                     let line = Line::new(1, &pad(&[q[arm.index()][JAW]]), &pad(&[target]), &lim)
                         .map_err(|e| (si, e))?;
-                    self.line_durations[li] = line.nominal_duration();
-                    total += line.nominal_duration() + dwell_s;
-                    li += 1;
                     q[arm.index()][JAW] = target;
+                    total += dwell_s;
+                    line.nominal_duration()
                 }
-            }
+            };
+            self.step_durations[si] = d;
+            total += d;
         }
         self.duration = total;
         Ok(())
     }
+}
+
+/// The waypoint input of move step `si`.
+fn move_input(
+    path: &Path,
+    arms: ArmMask,
+    first: usize,
+    count: usize,
+    timing: &Timing,
+    si: usize,
+    out: &mut WaypointInput,
+) {
+    let dofs = arms.composite_len();
+    let lim = composite_limits(arms, &timing.limits);
+    out.dofs = dofs;
+    out.count = count;
+    for (w, src) in out.waypoints[..count]
+        .iter_mut()
+        .zip(&path.waypoints[first..first + count])
+    {
+        *w = pad(&src[..dofs]);
+    }
+    out.limits = Limits {
+        max_velocity: lim.vmax,
+        max_acceleration: lim.amax,
+        max_jerk: lim.jmax,
+    };
+    out.delta = timing.deviation[si];
+    out.weights = [1.0; MAX_DOFS];
+    for k in 0..arms.arms().count() {
+        out.weights[k * JOINTS_PER_ARM..(k + 1) * JOINTS_PER_ARM].copy_from_slice(&timing.weights);
+    }
+    out.brake_reserve = timing.brake_reserve;
 }
 
 fn pad(xs: &[f64]) -> Vector {
@@ -216,7 +283,8 @@ impl Happenings {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Activity {
     Idle,
-    Line { step: usize, seg: usize },
+    Move { step: usize },
+    Jaw { step: usize },
     Dwell { step: usize, left: f64 },
 }
 
@@ -227,12 +295,14 @@ pub struct Executor {
     program: Box<Program>,
     loaded: bool,
     activity: Activity,
+    /// The running move step's timer (over `program.moves[step]`).
+    timer: PathTimer,
+    /// The running jaw step's line.
     line: Line,
-    line_index: usize,
     setpoint: JointState,
     braking: bool,
     path_time: f64,
-    remaining_after_line: f64,
+    remaining_after_step: f64,
     jaw_from: f64,
     rest_pending: bool,
 }
@@ -250,20 +320,22 @@ impl Executor {
             &jaw_limits(ArmId::Needle, &limits),
         )
         .unwrap_or_else(|_| unreachable!("a zero-length line needs no calculation"));
+        let program = Program::blank(&empty);
+        let timer = PathTimer::new(&program.moves[0]);
         Self {
             limits,
-            program: Program::blank(&empty),
+            program,
             loaded: false,
             activity: Activity::Idle,
+            timer,
             line: idle,
-            line_index: 0,
             setpoint: JointState {
                 p: start,
                 ..Default::default()
             },
             braking: false,
             path_time: 0.0,
-            remaining_after_line: 0.0,
+            remaining_after_step: 0.0,
             jaw_from: 0.0,
             rest_pending: false,
         }
@@ -296,7 +368,7 @@ impl Executor {
     /// The active step index.
     pub fn step(&self) -> usize {
         match self.activity {
-            Activity::Line { step, .. } | Activity::Dwell { step, .. } => step,
+            Activity::Move { step } | Activity::Jaw { step } | Activity::Dwell { step, .. } => step,
             Activity::Idle => 0,
         }
     }
@@ -305,8 +377,11 @@ impl Executor {
     pub fn progress(&self) -> (f64, f64) {
         let left = match self.activity {
             Activity::Idle => 0.0,
-            Activity::Line { .. } => self.line.remaining() + self.remaining_after_line,
-            Activity::Dwell { left, .. } => left + self.remaining_after_line,
+            Activity::Move { step } => {
+                self.timer.remaining(&self.program.moves[step]) + self.remaining_after_step
+            }
+            Activity::Jaw { .. } => self.line.remaining() + self.remaining_after_step,
+            Activity::Dwell { left, .. } => left + self.remaining_after_step,
         };
         (self.path_time, left)
     }
@@ -323,8 +398,7 @@ impl Executor {
         self.loaded = true;
         self.braking = false;
         self.path_time = 0.0;
-        self.line_index = 0;
-        self.remaining_after_line = self.program.duration;
+        self.remaining_after_step = self.program.duration;
         self.activity = Activity::Idle;
         old
     }
@@ -338,22 +412,31 @@ impl Executor {
         self.setpoint.a = [[0.0; 5]; 2];
     }
 
-    /// Brakes along the current line to rest. Returns false when the generator failed (the
+    /// Brakes along the current path to rest. Returns false when the generator failed (the
     /// setpoint then stays as it is, which a kinematic plant can follow; the caller faults).
     pub fn brake(&mut self) -> bool {
         self.braking = true;
         self.rest_pending = true;
         match self.activity {
-            Activity::Line { .. } => self.line.brake().is_ok(),
+            Activity::Move { step } => {
+                self.timer.brake(&self.program.moves[step]);
+                true
+            }
+            Activity::Jaw { .. } => self.line.brake().is_ok(),
             _ => true,
         }
     }
 
-    /// Continues a held path.
+    /// Continues a held path. Returns false when the generator failed to re-time the rest
+    /// of a line (the arms then stay held).
     pub fn resume(&mut self) -> bool {
         self.braking = false;
         match self.activity {
-            Activity::Line { .. } => self.line.resume().is_ok(),
+            Activity::Move { step } => {
+                self.timer.resume(&self.program.moves[step]);
+                self.timer.phase() != PathPhase::Held
+            }
+            Activity::Jaw { .. } => self.line.resume().is_ok(),
             _ => true,
         }
     }
@@ -361,17 +444,21 @@ impl Executor {
     /// Where both arms come to rest if told to hold now.
     pub fn rest_point(&self) -> Joints2 {
         let mut q = self.setpoint.p;
-        if let Activity::Line { step, .. } = self.activity
-            && let Some(s) = self.program.steps[step]
-        {
-            let mut v = [0.0; MAX_DOFS];
-            self.line.rest_point(&mut v);
-            match s {
-                ValidStep::Move { arms, .. } => {
-                    crate::accept::scatter(arms, &v[..arms.composite_len()], &mut q)
+        let mut v = [0.0; MAX_DOFS];
+        match self.activity {
+            Activity::Move { step } => {
+                if let Some(ValidStep::Move { arms, .. }) = self.program.steps[step] {
+                    self.timer.rest_point(&self.program.moves[step], &mut v);
+                    crate::accept::scatter(arms, &v[..arms.composite_len()], &mut q);
                 }
-                ValidStep::Jaw { arm, .. } => q[arm.index()][JAW] = v[0],
             }
+            Activity::Jaw { step } => {
+                if let Some(ValidStep::Jaw { arm, .. }) = self.program.steps[step] {
+                    self.line.rest_point(&mut v);
+                    q[arm.index()][JAW] = v[0];
+                }
+            }
+            _ => {}
         }
         q
     }
@@ -386,56 +473,65 @@ impl Executor {
             self.path_time += dt;
         }
         let mut budget = dt;
-        // Each pass either consumes the budget or finishes one line, dwell or step.
-        for _ in 0..MAX_WAYPOINTS + 2 * MAX_STEPS {
+        // Each pass either consumes the budget or finishes one step or dwell.
+        for _ in 0..2 * MAX_STEPS + 2 {
             match self.activity {
                 Activity::Idle => {
                     if self.braking {
-                        if core::mem::take(&mut self.rest_pending) {
-                            out.push(Happening::AtRest);
-                        }
+                        self.report_rest(&mut out);
                         return out;
                     }
                     if !self.start_step(0, &mut out) {
                         return out;
                     }
                 }
-                Activity::Line { step, seg } => {
-                    let was_braking = self.line.phase() == Phase::Braking;
-                    let over = self.line.advance(budget);
-                    self.write_line(step);
-                    match self.line.phase() {
-                        Phase::Held => {
-                            if was_braking {
-                                out.push(Happening::AtRest);
-                            }
+                Activity::Move { step } => {
+                    let k = self.timer.advance(&self.program.moves[step], budget);
+                    self.write_move(step, &k);
+                    match self.timer.phase() {
+                        PathPhase::Held => {
+                            self.report_rest(&mut out);
                             return out;
                         }
-                        Phase::Done if !self.braking => {
-                            budget = over;
-                            self.line_index += 1;
-                            if !self.next_line(step, seg + 1, &mut out) {
+                        PathPhase::Finished if self.braking => {
+                            // Braked onto the end of the move: at rest there.
+                            self.report_rest(&mut out);
+                            return out;
+                        }
+                        PathPhase::Finished => {
+                            budget = self.timer.overshoot();
+                            out.push(Happening::StepFinished(step));
+                            if !self.start_step(step + 1, &mut out) {
                                 return out;
                             }
                         }
-                        Phase::Done => {
-                            // Braked exactly onto the end of the line: at rest there.
-                            out.push(Happening::AtRest);
-                            return out;
-                        }
                         _ => return out,
                     }
-                    if budget <= 0.0 {
-                        return out;
+                }
+                Activity::Jaw { step } => {
+                    let over = self.line.advance(budget);
+                    self.write_jaw(step);
+                    match self.line.phase() {
+                        Phase::Held => {
+                            self.report_rest(&mut out);
+                            return out;
+                        }
+                        Phase::Done if self.braking => {
+                            self.report_rest(&mut out);
+                            return out;
+                        }
+                        Phase::Done => {
+                            budget = over;
+                            self.start_dwell(step, &mut out);
+                        }
+                        _ => return out,
                     }
                 }
                 Activity::Dwell { step, left } => {
                     if self.braking {
                         // Nothing moves during a dwell: at rest at once, and the dwell
                         // waits for the resume.
-                        if core::mem::take(&mut self.rest_pending) {
-                            out.push(Happening::AtRest);
-                        }
+                        self.report_rest(&mut out);
                         return out;
                     }
                     if budget < left {
@@ -452,30 +548,38 @@ impl Executor {
                     }
                 }
             }
+            if budget <= 0.0 {
+                return out;
+            }
         }
         out
     }
 
-    fn write_line(&mut self, step: usize) {
-        let Some(s) = self.program.steps[step] else {
-            return;
-        };
-        let mut k = KinState::default();
-        self.line.state(&mut k);
-        match s {
-            ValidStep::Move { arms, .. } => {
-                for (i, arm) in arms.arms().enumerate() {
-                    let r = i * JOINTS_PER_ARM..(i + 1) * JOINTS_PER_ARM;
-                    self.setpoint.p[arm.index()].copy_from_slice(&k.position[r.clone()]);
-                    self.setpoint.v[arm.index()].copy_from_slice(&k.velocity[r.clone()]);
-                    self.setpoint.a[arm.index()].copy_from_slice(&k.acceleration[r]);
-                }
+    /// Reports `AtRest` once per brake.
+    fn report_rest(&mut self, out: &mut Happenings) {
+        if core::mem::take(&mut self.rest_pending) {
+            out.push(Happening::AtRest);
+        }
+    }
+
+    fn write_move(&mut self, step: usize, k: &KinState) {
+        if let Some(ValidStep::Move { arms, .. }) = self.program.steps[step] {
+            for (i, arm) in arms.arms().enumerate() {
+                let r = i * JOINTS_PER_ARM..(i + 1) * JOINTS_PER_ARM;
+                self.setpoint.p[arm.index()].copy_from_slice(&k.position[r.clone()]);
+                self.setpoint.v[arm.index()].copy_from_slice(&k.velocity[r.clone()]);
+                self.setpoint.a[arm.index()].copy_from_slice(&k.acceleration[r]);
             }
-            ValidStep::Jaw { arm, .. } => {
-                self.setpoint.p[arm.index()][JAW] = k.position[0];
-                self.setpoint.v[arm.index()][JAW] = k.velocity[0];
-                self.setpoint.a[arm.index()][JAW] = k.acceleration[0];
-            }
+        }
+    }
+
+    fn write_jaw(&mut self, step: usize) {
+        if let Some(ValidStep::Jaw { arm, .. }) = self.program.steps[step] {
+            let mut k = KinState::default();
+            self.line.state(&mut k);
+            self.setpoint.p[arm.index()][JAW] = k.position[0];
+            self.setpoint.v[arm.index()][JAW] = k.velocity[0];
+            self.setpoint.a[arm.index()][JAW] = k.acceleration[0];
         }
     }
 
@@ -488,8 +592,14 @@ impl Executor {
             return false;
         }
         out.push(Happening::StepStarted(i));
+        self.remaining_after_step =
+            (self.remaining_after_step - self.program.step_durations[i]).max(0.0);
         match self.program.steps[i] {
-            Some(ValidStep::Move { .. }) => self.next_line(i, 0, out),
+            Some(ValidStep::Move { .. }) => {
+                self.timer = PathTimer::new(&self.program.moves[i]);
+                self.activity = Activity::Move { step: i };
+                true
+            }
             Some(ValidStep::Jaw { arm, target, .. }) => {
                 let lim = jaw_limits(arm, &self.limits);
                 self.jaw_from = self.setpoint.p[arm.index()][JAW];
@@ -497,8 +607,7 @@ impl Executor {
                 match Line::new(1, &from, &pad(&[target]), &lim) {
                     Ok(l) => {
                         self.line = l;
-                        self.take_line_duration();
-                        self.activity = Activity::Line { step: i, seg: 0 };
+                        self.activity = Activity::Jaw { step: i };
                         true
                     }
                     Err(_) => {
@@ -512,58 +621,22 @@ impl Executor {
         }
     }
 
-    fn take_line_duration(&mut self) {
-        let d = self
-            .program
-            .line_durations
-            .get(self.line_index)
-            .copied()
-            .unwrap_or(0.0);
-        self.remaining_after_line = (self.remaining_after_line - d).max(0.0);
-    }
-
-    /// Moves to segment `seg` of step `step`, or past the step's end.
-    fn next_line(&mut self, step: usize, seg: usize, out: &mut Happenings) -> bool {
-        match self.program.steps[step] {
-            Some(ValidStep::Move {
-                arms, first, count, ..
-            }) => {
-                if seg + 1 >= count {
-                    out.push(Happening::StepFinished(step));
-                    return self.start_step(step + 1, out);
-                }
-                let dofs = arms.composite_len();
-                let a = pad(&self.program.path.waypoints[first + seg][..dofs]);
-                let b = pad(&self.program.path.waypoints[first + seg + 1][..dofs]);
-                match Line::new(dofs, &a, &b, &composite_limits(arms, &self.limits)) {
-                    Ok(l) => {
-                        self.line = l;
-                        self.take_line_duration();
-                        self.activity = Activity::Line { step, seg };
-                        true
-                    }
-                    Err(_) => {
-                        out.push(Happening::GeneratorFailed(step));
-                        self.abandon();
-                        false
-                    }
-                }
-            }
+    /// The jaw of step `step` reached its target: its dwell starts.
+    fn start_dwell(&mut self, step: usize, out: &mut Happenings) {
+        let (arm, target, dwell_s) = match self.program.steps[step] {
             Some(ValidStep::Jaw {
                 arm,
                 target,
                 dwell_s,
                 ..
-            }) => {
-                out.push(Happening::JawReached(arm, step, target < self.jaw_from));
-                self.remaining_after_line = (self.remaining_after_line - dwell_s).max(0.0);
-                self.activity = Activity::Dwell {
-                    step,
-                    left: dwell_s,
-                };
-                true
-            }
-            None => false,
-        }
+            }) => (arm, target, dwell_s),
+            _ => return,
+        };
+        out.push(Happening::JawReached(arm, step, target < self.jaw_from));
+        self.remaining_after_step = (self.remaining_after_step - dwell_s).max(0.0);
+        self.activity = Activity::Dwell {
+            step,
+            left: dwell_s,
+        };
     }
 }

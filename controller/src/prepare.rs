@@ -19,7 +19,7 @@ use sim_bridge::plant::Joints2;
 
 use crate::accept::{AcceptContext, Rejection, check_continuity, check_corridor, check_identity};
 use crate::error::{ControllerError, Result};
-use crate::executor::Program;
+use crate::executor::{Program, Timing};
 
 /// What the checks need to know about the arms, sent by the loop on request.
 #[derive(Debug, Clone, Copy)]
@@ -215,11 +215,15 @@ fn prepare(
             reason: "names no scenario of this setup",
         }));
     };
-    check_corridor(&vp, world, &snap.setpoint, snap.placement)?;
+    let clearance = check_corridor(&vp, world, &snap.setpoint, snap.placement)?;
+    let timing = Timing {
+        deviation: clearance.deviation,
+        ..Timing::uniform(setup.limits, world.robot.setup.corridor.joint_weights, 0.0)
+    };
     let mut program = spares
         .recv_timeout(Duration::from_secs(1))
         .map_err(|_| Rejection::Pending)?;
-    if let Err((step, e)) = program.fill(path, &vp, &setup.limits, &snap.setpoint) {
+    if let Err((step, e)) = program.fill(path, &vp, &timing, &snap.setpoint) {
         return Err(Rejection::Trajectory {
             step,
             reason: e.to_string(),

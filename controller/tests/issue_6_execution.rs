@@ -86,8 +86,9 @@ fn assert_limits(r: &Rig, states: &[JointState]) {
 }
 
 /// The largest distance of any executed state from the path's polyline (both arms, in the
-/// plain joint metric).
+/// corridor's weighted joint metric).
 fn corridor_deviation(
+    r: &Rig,
     path: &shm_types::Path,
     start: &sim_bridge::plant::Joints2,
     states: &[JointState],
@@ -114,7 +115,12 @@ fn corridor_deviation(
             }
         }
     }
-    let flat = |x: &[[f64; 5]; 2]| -> Vec<f64> { x.iter().flatten().copied().collect() };
+    let w = r.robot.setup.corridor.joint_weights;
+    let flat = |x: &[[f64; 5]; 2]| -> Vec<f64> {
+        x.iter()
+            .flat_map(|arm| arm.iter().zip(&w).map(|(q, w)| q * w))
+            .collect()
+    };
     let mut worst: f64 = 0.0;
     for s in states {
         let p = flat(&s.p);
@@ -175,10 +181,26 @@ fn a_handoff_path_executes_within_limits_on_the_polyline_without_contact() {
     let vp = validate_path(&b.path, None).unwrap();
     check_continuity(&vp, &r.start).unwrap();
     let placement = sim_bridge::needle::NeedleModel::new(&r.robot.setup.needle).initial_placement();
-    let checked = check_corridor(&vp, &r.world, &r.start, placement).unwrap();
-    assert!(checked > 100, "{checked} states checked");
+    let clearance = check_corridor(&vp, &r.world, &r.start, placement).unwrap();
+    assert!(clearance.checked > 100, "{clearance:?}");
+    let delta = r.robot.setup.corridor.delta;
+    // Every move's corridor is free when inflated by δ: the executor may blend them all.
+    assert_eq!(&clearance.deviation[..5], &[delta, delta, 0.0, 0.0, delta]);
     let prog = b.program(&r, &r.start);
     let duration = prog.duration;
+    // Blending the corner of the first move beats stopping there.
+    let exact = {
+        let limits = sim_bridge::metric::joint_limits(&r.robot.setup);
+        let w = r.robot.setup.corridor.joint_weights;
+        let t = controller::executor::Timing::uniform(limits, w, 0.0);
+        controller::executor::Program::new(&b.path, &vp, &t, &r.start).unwrap()
+    };
+    assert!(
+        duration < exact.duration - 0.01 && prog.step_durations[0] < exact.step_durations[0],
+        "blended {duration} s, exact {} s",
+        exact.duration
+    );
+    assert!(prog.deviations[0] > 0.0 && prog.deviations[0] <= delta);
     core.offer(prog, &r.start).unwrap();
     let ticks = (duration / DT) as usize + 50;
     let out = run(&mut core, ticks, |_, _| {});
@@ -217,8 +239,8 @@ fn a_handoff_path_executes_within_limits_on_the_polyline_without_contact() {
         assert_eq!(last.v[1][j], 0.0);
     }
     assert_limits(&r, &out.states);
-    let dev = corridor_deviation(&b.path, &r.start, &out.states);
-    assert!(dev < 1e-9, "deviation {dev}");
+    let dev = corridor_deviation(&r, &b.path, &r.start, &out.states);
+    assert!(dev > 1e-6 && dev <= delta + 1e-9, "deviation {dev}");
     assert_eq!(replay_collisions(&r, &b.path, &out), None);
 }
 
@@ -260,7 +282,10 @@ fn hold_brakes_along_the_path_and_resume_finishes_it() {
     assert!(k.contains(&EventKind::HoldStarted) && k.contains(&EventKind::Resumed));
     assert!(k.contains(&EventKind::PathFinished));
     assert_limits(&r, &out.states);
-    assert!(corridor_deviation(&b.path, &r.start, &out.states) < 1e-9);
+    assert!(
+        corridor_deviation(&r, &b.path, &r.start, &out.states)
+            <= r.robot.setup.corridor.delta + 1e-9
+    );
     assert_eq!(replay_collisions(&r, &b.path, &out), None);
 }
 
@@ -290,7 +315,10 @@ fn estop_brakes_in_the_corridor_latches_and_needs_clear_then_enable() {
     assert!(!k.contains(&EventKind::PathFinished));
     assert_eq!(core.mode(), OperatingState::EStopped);
     assert!(!core.executor().has_path(), "the path is abandoned");
-    assert!(corridor_deviation(&b.path, &r.start, &out.states) < 1e-9);
+    assert!(
+        corridor_deviation(&r, &b.path, &r.start, &out.states)
+            <= r.robot.setup.corridor.delta + 1e-9
+    );
     assert_limits(&r, &out.states);
     core.command(CommandKind::ClearFault, 8, "");
     core.command(CommandKind::Enable, 9, "");

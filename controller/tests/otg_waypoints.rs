@@ -576,3 +576,63 @@ fn invalid_input_is_a_clean_error() {
     inp.limits.max_jerk[1] = 0.0;
     assert!(WaypointTrajectory::plan(&inp, &mut t).is_err());
 }
+
+/// How long a brake along the path takes, against the quickest stop of each joint on its
+/// own from the same state (which leaves the path): run with `--ignored --nocapture`.
+#[test]
+#[ignore = "a measurement; prints figures"]
+fn brake_time_sweep() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (mut ratios, mut global_ratios, mut times) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in 0..24 {
+        let inp = polyline(seed);
+        let traj = plan(&inp);
+        let (dg, eg) = PathTimer::new(&traj).scale_limits();
+        let global = controller::otg::transfer::transfer(1.0, 0.0, 0.0, eg, dg).dur;
+        for _ in 0..50 {
+            let mut timer = PathTimer::new(&traj);
+            let t_brake = rng.random_range(0.0..traj.duration());
+            let mut st = KinState::default();
+            let mut t = 0.0;
+            while t < t_brake {
+                st = timer.advance(&traj, DT);
+                t += DT;
+            }
+            // The quickest stop of each joint on its own from this state.
+            let mut bound: f64 = 0.0;
+            for k in 0..DOFS {
+                let (v, a) = (st.velocity[k], st.acceleration[k]);
+                bound =
+                    bound.max(controller::otg::transfer::transfer(v, a, 0.0, JMAX[k], AMAX[k]).dur);
+            }
+            timer.brake(&traj);
+            let mut took = 0.0;
+            while !timer.is_at_rest() {
+                timer.advance(&traj, DT);
+                took += DT;
+            }
+            if bound > 0.05 {
+                ratios.push(took / bound);
+                global_ratios.push(global.max(took) / bound);
+            }
+            times.push(took);
+        }
+    }
+    let pct = |v: &mut Vec<f64>, q: f64| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q) as usize]
+    };
+    eprintln!(
+        "{} brakes: time to rest p50 {:.3} s, p90 {:.3}, max {:.3}; over the per-joint stop \
+         p50 {:.2}, p90 {:.2}, max {:.2} (with one limit for the whole path: p50 {:.2}, p90 {:.2})",
+        times.len(),
+        pct(&mut times, 0.5),
+        pct(&mut times, 0.9),
+        pct(&mut times, 1.0),
+        pct(&mut ratios, 0.5),
+        pct(&mut ratios, 0.9),
+        pct(&mut ratios, 1.0),
+        pct(&mut global_ratios, 0.5),
+        pct(&mut global_ratios, 0.9),
+    );
+}

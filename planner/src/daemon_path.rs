@@ -7,11 +7,12 @@
 //! program timing (`controller::executor::Program`) on that `Path`, so the planner scores
 //! candidates with exactly the durations the controller will execute.
 
+use controller::executor::{Program, Timing};
 use shm_types::{
     JOINTS_PER_ARM, MAX_STEPS, MAX_WAYPOINTS, Path, StepKind, Text, validate_path, zeroed,
 };
 use sim_bridge::ArmId;
-use sim_bridge::description::JointLimits;
+use sim_bridge::description::{Corridor, JointLimits};
 use sim_bridge::plant::Joints2;
 
 use crate::error::PlannerError;
@@ -219,28 +220,26 @@ impl TaskPlan {
 }
 
 /// The execution time of `path` from `start`, as the controller's executor times it
-/// (jerk-limited rest-to-rest lines, jaw moves and dwells).
-pub fn execution_time(
-    path: &Path,
-    limits: &[JointLimits; 2],
-    start: &Joints2,
-) -> Result<f64, PlannerError> {
+/// (moves through their waypoints within each step's allowed deviation, jaw moves and
+/// dwells).
+pub fn execution_time(path: &Path, timing: &Timing, start: &Joints2) -> Result<f64, PlannerError> {
     let vp = validate_path(path, None).map_err(|e| PlannerError::Timing {
         reason: e.to_string(),
     })?;
     let prog =
-        controller::executor::Program::new(path, &vp, limits, start).map_err(|(step, e)| {
-            PlannerError::Timing {
-                reason: format!("step {step}: {e}"),
-            }
+        Program::new(path, &vp, timing, start).map_err(|(step, e)| PlannerError::Timing {
+            reason: format!("step {step}: {e}"),
         })?;
     Ok(prog.duration)
 }
 
-/// The execution time of a plan (packed with placeholder ids).
+/// The execution time of a plan (packed with placeholder ids). Each move is timed as the
+/// controller runs it when its corridor inflated by `corridor.delta` is free: blended
+/// within δ, or exactly along its polyline for a pass-through leg.
 pub fn plan_execution_time(
     plan: &TaskPlan,
     limits: &[JointLimits; 2],
+    corridor: &Corridor,
     start: &Joints2,
 ) -> Result<f64, PlannerError> {
     let ids = PathIds {
@@ -251,5 +250,13 @@ pub fn plan_execution_time(
         robot_hash: 0,
     };
     let p = plan.to_wire(ids, "timing")?;
-    execution_time(&p, limits, start)
+    let mut timing = Timing::uniform(*limits, corridor.joint_weights, 0.0);
+    let mut legs = plan.legs.iter();
+    for (d, step) in timing.deviation.iter_mut().zip(&plan.steps) {
+        if let PlanStep::Move { .. } = step {
+            let exact = legs.next().is_some_and(|l| l.pass_through);
+            *d = if exact { 0.0 } else { corridor.delta };
+        }
+    }
+    execution_time(&p, &timing, start)
 }

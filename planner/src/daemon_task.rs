@@ -247,7 +247,12 @@ pub fn plan_task(
             let mut plan = TaskPlan::default();
             plan.push(solved.step);
             plan.legs.push(solved.report);
-            let execution_s = crate::daemon_path::plan_execution_time(&plan, &limits, &start)?;
+            let execution_s = crate::daemon_path::plan_execution_time(
+                &plan,
+                &limits,
+                &world.robot.setup.corridor,
+                &start,
+            )?;
             match self_check(&plan, world, state, &limits) {
                 Ok(()) => TaskOutcome::Planned(Box::new(PlannedTask {
                     plan,

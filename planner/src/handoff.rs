@@ -453,7 +453,8 @@ pub fn plan_at(
         Err(f) => return Ok(Err(f.with_legs(legs))),
     }
     plan.legs = legs;
-    let execution_s = plan_execution_time(&plan, &ctx.limits, &ctx.start)?;
+    let execution_s =
+        plan_execution_time(&plan, &ctx.limits, &world.robot.setup.corridor, &ctx.start)?;
     Ok(Ok(HandoffPlan {
         plan,
         holder,

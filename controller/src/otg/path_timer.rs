@@ -87,20 +87,24 @@ pub struct PathTimer {
     scale: Profile,
     s0: f64,
     tau: f64,
-    /// Limits of σ' and σ''.
+    /// Limits of σ' and σ'' of the running time-scale transfer.
     d: f64,
     e: f64,
+    /// Limits of σ' and σ'' that hold over the whole trajectory.
+    global: (f64, f64),
     duration: f64,
     /// Set while the motion is a 1-D stop or restart on a full line piece.
     line: Option<LineMotion>,
     /// A resume asked for during such a stop, started once at rest.
     resume_pending: bool,
+    /// The part of the last `advance`'s dt past the end of the path.
+    over: f64,
 }
 
 impl PathTimer {
     /// A timer at rest at the start of `traj`, running (call [`PathTimer::advance`]).
     pub fn new(traj: &WaypointTrajectory) -> PathTimer {
-        let (d, e) = scale_limits(traj);
+        let (d, e) = global_scale_limits(traj);
         PathTimer {
             phase: if traj.duration() > 0.0 {
                 PathPhase::Running
@@ -115,9 +119,11 @@ impl PathTimer {
             tau: 0.0,
             d,
             e,
+            global: (d, e),
             duration: traj.duration(),
             line: None,
             resume_pending: false,
+            over: 0.0,
         }
     }
 
@@ -163,6 +169,13 @@ impl PathTimer {
         self.phase == PathPhase::Finished
     }
 
+    /// The part of the last [`Self::advance`]'s dt that lies past the end of the path (all of
+    /// it when the path had already finished), so a caller can run on into what follows
+    /// within the same tick.
+    pub fn overshoot(&self) -> f64 {
+        self.over
+    }
+
     /// Nominal path time left to the end (the wall time left when running).
     pub fn remaining(&self, traj: &WaypointTrajectory) -> f64 {
         (self.duration - self.path_time(traj)).max(0.0)
@@ -171,6 +184,11 @@ impl PathTimer {
     /// Advances by `dt` and returns the joint state.
     pub fn advance(&mut self, traj: &WaypointTrajectory, dt: f64) -> KinState {
         let dt = if dt > 0.0 { dt } else { 0.0 };
+        if self.phase == PathPhase::Finished {
+            self.over = dt;
+            return self.state(traj);
+        }
+        self.over = 0.0;
         if let Some(lm) = self.line.as_mut() {
             if matches!(self.phase, PathPhase::Braking | PathPhase::Resuming) {
                 lm.tau += dt;
@@ -231,11 +249,15 @@ impl PathTimer {
                             self.phase = PathPhase::Running;
                         }
                     }
+                    if self.phase == PathPhase::Held && self.resume_pending {
+                        self.resume(traj);
+                    }
                 }
                 PathPhase::Held | PathPhase::Finished => {}
             }
         }
         if self.line.is_none() && self.s >= self.duration {
+            self.over = self.s - self.duration;
             self.s = self.duration;
             self.phase = PathPhase::Finished;
             self.sigma = 0.0;
@@ -289,21 +311,25 @@ impl PathTimer {
             self.sigma_dot = 0.0;
             self.phase = PathPhase::Held;
             return;
-        } else if let Some(i) = traj.full_line_at(self.s) {
-            // Only Running reaches here: time-scaling ends at the rest points around it.
-            let p = traj.piece(i);
-            self.line = Some(line_stop(traj, i, p.profile.at(self.s - p.t0)));
+        } else if let Some(lm) = self.line_stop_here(traj) {
+            self.line = Some(lm);
         } else {
+            if self.phase == PathPhase::Running {
+                // A brake during a time-scaled resume keeps the resume's limits: they were
+                // fitted to cover a stop from anywhere on it (see `fit_scale`).
+                (self.d, self.e) = self.fit_scale(traj, false);
+            }
             self.start_scale(0.0);
         }
         self.phase = PathPhase::Braking;
     }
 
-    /// Resumes from rest or from a brake in progress back to the nominal speed.
+    /// Resumes from rest, or once a brake in progress has come to rest, back to the
+    /// nominal speed.
     pub fn resume(&mut self, traj: &WaypointTrajectory) {
         match (self.phase, self.line) {
-            (PathPhase::Braking, Some(_)) => self.resume_pending = true,
-            (PathPhase::Held, Some(lm)) => {
+            (PathPhase::Braking, _) => self.resume_pending = true,
+            (PathPhase::Held, Some(lm)) if traj.piece(lm.piece).full => {
                 self.resume_pending = false;
                 let p = traj.piece(lm.piece);
                 let from = lm.now().p;
@@ -329,17 +355,83 @@ impl PathTimer {
                     self.phase = PathPhase::Resuming;
                 }
             }
+            (PathPhase::Held, Some(_)) => {
+                // Stopped on a line piece that runs into a blend: the nominal trajectory
+                // passes the rest point (its arc length is monotone there), so time-scaling
+                // takes over from there.
+                self.s = self.path_time(traj);
+                self.line = None;
+                self.resume(traj);
+            }
             (PathPhase::Held, None) if traj.is_rest(self.s) => {
+                self.resume_pending = false;
                 self.sigma = 1.0;
                 self.sigma_dot = 0.0;
                 self.phase = PathPhase::Running;
             }
-            (PathPhase::Held | PathPhase::Braking, None) => {
+            (PathPhase::Held, None) => {
+                self.resume_pending = false;
+                (self.sigma, self.sigma_dot) = (0.0, 0.0);
+                (self.d, self.e) = self.fit_scale(traj, true);
                 self.start_scale(1.0);
                 self.phase = PathPhase::Resuming;
             }
             _ => {}
         }
+    }
+
+    /// The 1-D stop along the segment that a brake at σ = 1 takes on a line piece: always
+    /// on a full line piece, and on one that runs into a blend when the stop ends on the
+    /// piece (at the full limits it is quicker than any time-scaling).
+    fn line_stop_here(&self, traj: &WaypointTrajectory) -> Option<LineMotion> {
+        if self.phase != PathPhase::Running || self.s >= self.duration {
+            return None;
+        }
+        let i = traj.locate(self.s);
+        let p = traj.piece(i);
+        if p.stop[1] <= 0.0 {
+            return None;
+        }
+        let lm = line_stop(traj, i, p.profile.at(self.s - p.t0));
+        (p.full || lm.prof.last().p <= p.profile.last().p).then_some(lm)
+    }
+
+    /// The largest limits of σ' and σ'' found for a time-scale transfer from the current
+    /// state: to rest, or (`resume`) to σ = 1 followed by a stop from there, so that a
+    /// brake during the resume is covered too.
+    ///
+    /// The limits that hold over the whole trajectory are valid anywhere. Larger ones hold
+    /// over a stretch of path `[s, s + w]`, from the peaks there, and are valid when the
+    /// transfer under them covers no more than the stretch. The stretch doubles from 10 ms
+    /// of path time until that holds; it ends at the next rest point at the latest, where
+    /// time-scaling ends (so that stretch is always valid).
+    fn fit_scale(&self, traj: &WaypointTrajectory, resume: bool) -> (f64, f64) {
+        let (sg, sd) = (self.sigma, self.sigma_dot);
+        let span = |d: f64, e: f64| {
+            if resume {
+                transfer(sg, sd, 1.0, e, d).dist + transfer(1.0, 0.0, 0.0, e, d).dist
+            } else {
+                transfer(sg, sd, 0.0, e, d).dist
+            }
+        };
+        let global = self.global;
+        let to_rest = traj.rest_after(self.s) - self.s;
+        let longest = span(global.0, global.1).min(to_rest);
+        let mut w: f64 = 0.01;
+        for _ in 0..24 {
+            let w_now = w.min(to_rest);
+            let pk = traj.peaks_between(self.s, self.s + w_now);
+            let (d, e) = scale_limits(traj, |k| [pk[0][k], pk[1][k], pk[2][k]]);
+            let usable = d > global.0 && e > 0.0 && sd.abs() <= d;
+            if usable && (w_now >= to_rest || span(d, e) * (1.0 + 1e-9) <= w_now) {
+                return (d, e);
+            }
+            if w_now >= longest {
+                break;
+            }
+            w *= 2.0;
+        }
+        global
     }
 
     fn start_scale(&mut self, target: f64) {
@@ -382,13 +474,17 @@ impl PathTimer {
             // Braked exactly at a rest point, the motion is held there (see `brake`).
             PathPhase::Running if traj.is_rest(self.s) => self.s,
             PathPhase::Running | PathPhase::Resuming => {
-                if let (PathPhase::Running, Some(i)) = (self.phase, traj.full_line_at(self.s)) {
-                    let p = traj.piece(i);
-                    let now = p.profile.at(self.s - p.t0);
-                    on_line(i, now.p + stop_on_line(traj, i, now).dist, out);
+                // The same choice as `brake`.
+                if let Some(lm) = self.line_stop_here(traj) {
+                    on_line(lm.piece, lm.prof.last().p, out);
                     return;
                 }
-                let stop = self.s + transfer(self.sigma, self.sigma_dot, 0.0, self.e, self.d).dist;
+                let (d, e) = if self.phase == PathPhase::Running {
+                    self.fit_scale(traj, false)
+                } else {
+                    (self.d, self.e)
+                };
+                let stop = self.s + transfer(self.sigma, self.sigma_dot, 0.0, e, d).dist;
                 stop.min(traj.rest_after(self.s))
             }
             PathPhase::Braking => (self.s0 + self.scale.last().p).min(traj.rest_after(self.s)),
@@ -402,7 +498,7 @@ impl PathTimer {
 
 /// The time-optimal stop of full line piece `i`'s arc length from `now`, under its limits.
 fn stop_on_line(traj: &WaypointTrajectory, i: usize, now: Pva) -> Transfer {
-    let [_, a, j] = traj.piece(i).scalar;
+    let [_, a, j] = traj.piece(i).stop;
     transfer(now.v, now.a, 0.0, j, a)
 }
 
@@ -416,31 +512,53 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
 }
 
 /// The largest D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k` over the
-/// time-scaled pieces. D is capped at half of what would leave no jerk for E, so E stays
-/// positive.
-fn scale_limits(traj: &WaypointTrajectory) -> (f64, f64) {
+/// time-scaled pieces of the whole trajectory.
+fn global_scale_limits(traj: &WaypointTrajectory) -> (f64, f64) {
+    scale_limits(traj, |k| traj.scaled_peaks(k))
+}
+
+/// Limits D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k` for the
+/// peaks `[V_k, A_k, J_k]` of joint k. The jerk budget is shared between D and E: of the
+/// splits that give D 50–95 % of its largest value, the one with the quickest stop from
+/// σ = 1 is taken.
+fn scale_limits(traj: &WaypointTrajectory, peaks: impl Fn(usize) -> [f64; 3]) -> (f64, f64) {
     let l = traj.limits();
-    let mut d = f64::INFINITY;
+    let mut d_max = f64::INFINITY;
     for k in 0..traj.dofs() {
-        let [v, a, j] = traj.scaled_peaks(k);
+        let [v, a, j] = peaks(k);
         if v > 0.0 {
-            d = d.min(((l.max_acceleration[k] - a) / v).max(0.0));
+            d_max = d_max.min(((l.max_acceleration[k] - a) / v).max(0.0));
         }
         if a > 0.0 {
-            d = d.min(((l.max_jerk[k] - j) / (6.0 * a)).max(0.0));
-        }
-    }
-    let mut e = f64::INFINITY;
-    for k in 0..traj.dofs() {
-        let [v, a, j] = traj.scaled_peaks(k);
-        if v > 0.0 {
-            e = e.min(((l.max_jerk[k] - j - 3.0 * a * d) / v).max(0.0));
+            d_max = d_max.min(((l.max_jerk[k] - j) / (3.0 * a)).max(0.0));
         }
     }
     // No time-scaled piece, or one that never moves: any finite scale limits will do.
     let cap = 1e6;
-    (
-        if d.is_finite() { d.min(cap) } else { cap },
-        if e.is_finite() { e.min(cap) } else { cap },
-    )
+    let d_max = if d_max.is_finite() {
+        d_max.min(cap)
+    } else {
+        cap
+    };
+    let e_for = |d: f64| {
+        let mut e = f64::INFINITY;
+        for k in 0..traj.dofs() {
+            let [v, a, j] = peaks(k);
+            if v > 0.0 {
+                e = e.min(((l.max_jerk[k] - j - 3.0 * a * d) / v).max(0.0));
+            }
+        }
+        if e.is_finite() { e.min(cap) } else { cap }
+    };
+    let mut best = (0.5 * d_max, e_for(0.5 * d_max));
+    let mut best_t = transfer(1.0, 0.0, 0.0, best.1, best.0).dur;
+    for f in [0.6, 0.7, 0.8, 0.9, 0.95] {
+        let d = f * d_max;
+        let e = e_for(d);
+        let t = transfer(1.0, 0.0, 0.0, e, d).dur;
+        if e > 0.0 && t < best_t {
+            (best, best_t) = ((d, e), t);
+        }
+    }
+    best
 }

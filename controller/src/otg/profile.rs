@@ -175,6 +175,39 @@ impl Profile {
         self.last.advance(0.0, t - self.duration)
     }
 
+    /// Over the times `[t0, t1]` (within the profile): the least and the largest velocity,
+    /// and the largest |acceleration| and |jerk|, as `[vmin, vmax, amax, jmax]`.
+    pub fn range(&self, t0: f64, t1: f64) -> [f64; 4] {
+        let (a, b) = (self.at(t0), self.at(t1));
+        let mut out = [a.v.min(b.v), a.v.max(b.v), a.a.abs().max(b.a.abs()), 0.0];
+        for i in 0..self.n {
+            let Some((s0, d, j, s)) = self.segment(i) else {
+                break;
+            };
+            let (lo, hi) = ((t0 - s0).max(0.0), (t1 - s0).min(d));
+            if hi <= lo {
+                continue;
+            }
+            out[3] = out[3].max(j.abs());
+            let mut take = |t: f64| {
+                let x = s.advance(j, t);
+                out[0] = out[0].min(x.v);
+                out[1] = out[1].max(x.v);
+                out[2] = out[2].max(x.a.abs());
+            };
+            take(lo);
+            take(hi);
+            // The velocity's turning point, where the acceleration crosses zero.
+            if j != 0.0 {
+                let t = -s.a / j;
+                if t > lo && t < hi {
+                    take(t);
+                }
+            }
+        }
+        out
+    }
+
     /// Position extrema over [0, duration]: (min, max). Checks segment ends and the
     /// interior velocity zeros of every segment.
     pub fn position_range(&self) -> (f64, f64) {

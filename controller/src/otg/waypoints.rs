@@ -150,6 +150,9 @@ pub(crate) struct Piece {
     pub(crate) full: bool,
     /// The scalar (v, a, j) limits of a line piece's profile.
     pub(crate) scalar: [f64; 3],
+    /// A line piece's full scalar limits, without the reserve: those of a 1-D stop along
+    /// its segment (zero for a blend).
+    pub(crate) stop: [f64; 3],
 }
 
 impl Default for Piece {
@@ -162,6 +165,7 @@ impl Default for Piece {
             profile: Profile::default(),
             full: false,
             scalar: [0.0; 3],
+            stop: [0.0; 3],
         }
     }
 }
@@ -732,6 +736,7 @@ impl WaypointTrajectory {
                 profile: prof,
                 full,
                 scalar: chain.limits(i, va, vb),
+                stop: slim_full[i],
             })?;
             t += prof.duration();
             if vb == 0.0 && out.nrests < MAX_WAYPOINTS {
@@ -766,6 +771,7 @@ impl WaypointTrajectory {
                         profile: phi,
                         full: false,
                         scalar: [0.0; 3],
+                        stop: [0.0; 3],
                     })?;
                     t += phi.duration();
                 } else {
@@ -809,11 +815,30 @@ impl WaypointTrajectory {
         &self.pieces[i.min(self.n.max(1) - 1)]
     }
 
-    /// The full line piece (from rest to rest, without the braking reserve) at path time
-    /// `t`, if that is what runs then.
-    pub(crate) fn full_line_at(&self, t: f64) -> Option<usize> {
-        let i = self.locate(t);
-        (self.n > 0 && t < self.duration && self.pieces[i].full).then_some(i)
+    /// The peaks `[V_k, A_k, J_k]` of the joint speed, acceleration and jerk magnitudes over
+    /// the path times `[t0, t1]`: what time-scaling that stretch must leave room for.
+    pub(crate) fn peaks_between(&self, t0: f64, t1: f64) -> [Joints; 3] {
+        let mut out: [Joints; 3] = [[0.0; MAX_DOFS]; 3];
+        for p in &self.pieces[self.locate(t0).min(self.n)..self.n] {
+            if p.t0 > t1 {
+                break;
+            }
+            let dur = p.profile.duration();
+            let [vlo, vhi, a, j] = p
+                .profile
+                .range((t0 - p.t0).clamp(0.0, dur), (t1 - p.t0).clamp(0.0, dur));
+            for k in 0..self.dofs {
+                // The velocity lin + r'·dir is linear in r': its extremes are at r's.
+                let v = (p.lin[k] + vlo * p.dir[k])
+                    .abs()
+                    .max((p.lin[k] + vhi * p.dir[k]).abs());
+                let d = p.dir[k].abs();
+                out[0][k] = out[0][k].max(v);
+                out[1][k] = out[1][k].max(a * d);
+                out[2][k] = out[2][k].max(j * d);
+            }
+        }
+        out
     }
 
     /// The first path time after `t` at which the trajectory is at rest (its end at the

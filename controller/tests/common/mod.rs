@@ -3,7 +3,7 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use controller::core::{ControllerCore, CoreConfig, ResetTarget, tracking_tolerance};
-use controller::executor::Program;
+use controller::executor::{Program, Timing};
 use shm_types::{ArmMask, Path, PathBuilder, Text, validate_path};
 use sim_bridge::collision::World;
 use sim_bridge::handoff::handoff_goals;
@@ -62,7 +62,13 @@ pub struct TestPath {
 impl TestPath {
     pub fn program(&self, r: &Rig, start: &Joints2) -> Box<Program> {
         let vp = validate_path(&self.path, None).unwrap();
-        Program::new(&self.path, &vp, &joint_limits(&r.robot.setup), start).unwrap()
+        let setup = &r.robot.setup;
+        let timing = Timing::uniform(
+            joint_limits(setup),
+            setup.corridor.joint_weights,
+            setup.corridor.delta,
+        );
+        Program::new(&self.path, &vp, &timing, start).unwrap()
     }
 }
 
