@@ -2,21 +2,22 @@
 //! step, and brakes along it on hold, e-stop and shutdown.
 //!
 //! # Behavior
-//! - A `Move` step runs its waypoints as straight joint-space lines, each a jerk-limited
-//!   profile from rest to rest ([`crate::motion::Line`]): the setpoint never leaves the
-//!   polyline the planner and the acceptance check validated, so the corridor deviation is
-//!   zero. Arms not in the step hold their setpoint.
-//! - A `Jaw` step moves one jaw within its own limits, then dwells. The next step starts only
-//!   when the previous one has finished.
-//! - `hold` brakes the current line to rest along the line and keeps the path; `resume`
-//!   re-times the rest of that line from rest and carries on. An e-stop brakes the same way,
-//!   as fast as the limits allow, and the path is then abandoned.
+//! - A `Move` step runs as one [`WaypointTrajectory`] through its waypoints, played by a
+//!   [`PathTimer`]. Its corners are blended within the deviation the corridor check cleared
+//!   for the step ([`Timing::deviation`], the setup's corridor δ or 0); with 0 it stops at
+//!   each corner and never leaves the polyline. Arms not in the step hold their setpoint.
+//!   The trajectories are planned when the program is filled (in the preparer thread, about
+//!   a millisecond for 40 waypoints), never on the tick.
+//! - A `Jaw` step moves one jaw along a 1-D line ([`crate::motion::Line`]) within its own
+//!   limits, then dwells. The next step starts only when the previous one has finished.
+//! - `hold` brakes along the path to rest and keeps the path; `resume` carries on from
+//!   there. An e-stop brakes the same way, and the path is then abandoned.
 //! - Time is the nominal tick time: the executor advances by the scheduled period times the
 //!   ticks elapsed, so a missed tick does not shift the trajectory.
 //!
 //! # Performance
-//! Allocation-free; one 1-DoF generator calculation when a line starts or brakes, otherwise
-//! one profile evaluation per tick.
+//! Allocation-free on the tick: one path-timer advance (about 70 ns) or one line evaluation
+//! per tick; a brake or resume is a closed-form transfer or a one-joint calculation.
 
 use shm_types::{ArmMask, JAW, JOINTS_PER_ARM, MAX_STEPS, Path, ValidPath, ValidStep};
 use sim_bridge::ArmId;

@@ -1,5 +1,5 @@
-//! Motion along straight joint-space lines: the executor's building block for jaw steps and
-//! for moves that stop at their waypoints.
+//! Motion along straight joint-space lines: the executor's building block for jaw steps (moves
+//! run as [`crate::otg::WaypointTrajectory`]s).
 //!
 //! A line from `a` to `b` is one jerk-limited profile of the scalar `s ∈ [0, 1]` with
 //! `q = a + s (b − a)`, under the tightest of every joint's limits scaled by its share of the

@@ -2,14 +2,16 @@
 //! pass-through fallback.
 //!
 //! # The pass-through fallback
-//! The controller runs every move as straight joint-space lines that stop at each waypoint
-//! (DESIGN.md §4, second option): the executed motion never leaves the polyline. Corridor
-//! inflation (the default) adds the margin of the first option on top. When a start or a goal
-//! is only invalid *because of* that inflation (paper_literal's goal clears the needle arm's
+//! The controller blends a move's corners within the corridor δ when the move's polyline is
+//! free with the moving arms inflated by δ's Cartesian bound (DESIGN.md §4, first option),
+//! and otherwise runs it exactly along the polyline, stopping at each corner (the second
+//! option). Corridor inflation (the default) plans for the first. When a start or a goal is
+//! only invalid *because of* that inflation (paper_literal's goal clears the needle arm's
 //! shaft by 0.93 mm, less than the ≈ 5 mm inflation), the leg is planned again with the
 //! deviation bound 0, inflated only by the bound of half a resolution step (what the
-//! controller's acceptance check uses), and says so (`pass_through`). A start or goal that
-//! collides then is reported as it is.
+//! controller's acceptance check uses), and says so (`pass_through`): the controller's check
+//! then falls back to the exact polyline for that move. A start or goal that collides then
+//! is reported as it is.
 
 use sim_bridge::ArmId;
 use sim_bridge::collision::{AllowedContacts, World};

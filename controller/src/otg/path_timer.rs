@@ -2,30 +2,34 @@
 //!
 //! # Behavior
 //! Every brake keeps the path's geometry, so the corridor holds; only the timing changes.
-//! Which timing change depends on the piece that runs:
+//! Which timing change depends on where the brake starts:
 //!
-//! **Time-scaling** (blends and the line pieces next to them, planned with the braking
-//! reserve). The timer plays the nominal trajectory `q(s)` at path time `s(t)` with the
-//! time-scale `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ to 0 with the
-//! time-optimal jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming brings it back
-//! to 1 the same way. The joint state is
+//! **A 1-D stop along the segment**, on a line piece. Its arc length stops time-optimally
+//! under the segment's full scalar limits (the closed-form transfer to zero speed), the
+//! quickest stop there is, with zero corridor deviation. It is taken on every full line piece
+//! (from rest to rest, planned at the full limits: the nominal piece itself rests at the
+//! segment's end under the same limits, so the stop always fits) and, at σ = 1, on a line
+//! piece that runs into a blend when the stop ends on the piece. Resume on a full piece
+//! re-times the rest of the segment from rest (one one-joint calculation) and rejoins the
+//! nominal trajectory at the segment's end, where both are at rest; on another line piece it
+//! hands over to time-scaling where the nominal trajectory passes the rest point.
+//!
+//! **Time-scaling** everywhere else (blends and the ends of the line pieces next to them,
+//! planned with the braking reserve). The timer plays the nominal trajectory `q(s)` at path
+//! time `s(t)` with the time-scale `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ
+//! to 0 with the time-optimal jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming
+//! brings it back to 1 the same way. The joint state is
 //! - velocity `q'·σ`, within vmax because σ ≤ 1;
 //! - acceleration `q''·σ² + q'·σ'`;
 //! - jerk `q'''·σ³ + 3·q''·σ·σ' + q'·σ''`.
 //!
-//! With the peaks `V_k = max|q'_k|`, `A_k = max|q''_k|`, `J_k = max|q'''_k|` of those pieces
-//! ([`WaypointTrajectory::scaled_peaks`]), the limits hold whenever `A_k + V_k·D ≤ amax_k`
-//! and `J_k + 3·A_k·D + V_k·E ≤ jmax_k` for every joint: that is how D and E are chosen. The
-//! reserve ([`super::waypoints::WaypointInput::brake_reserve`]) keeps both positive.
-//!
-//! **A 1-D stop along the segment** (a full line piece: from rest to rest, planned at the
-//! full limits). Its arc length stops time-optimally under the segment's scalar limits (the
-//! closed-form transfer to zero speed). That is the shortest stop there is, and the nominal
-//! piece itself comes to rest at the segment's end under the same limits, so the stop ends on
-//! the segment, with zero corridor deviation. Resume re-times the rest of the segment from
-//! rest (one one-joint calculation) and rejoins the nominal trajectory at the segment's end,
-//! where both are at rest. This is the executor's `motion::Line` brake; it needs no reserve,
-//! which is why pieces between two stops are planned without one.
+//! With the peaks `V_k = max|q'_k|`, `A_k = max|q''_k|`, `J_k = max|q'''_k|` over the stretch
+//! of path the transfer covers, the limits hold whenever `A_k + V_k·D ≤ amax_k` and
+//! `J_k + 3·A_k·D + V_k·E ≤ jmax_k` for every joint. The peaks of the whole trajectory
+//! ([`WaypointTrajectory::scaled_peaks`]) give limits valid anywhere; each brake and resume
+//! fits larger ones to its own stretch (`fit_scale`). The reserve
+//! ([`super::waypoints::WaypointInput::brake_reserve`]) keeps both positive. A resume asked
+//! for during a time-scaled brake starts once that brake is at rest.
 //!
 //! **At rest points.** Where the nominal trajectory is at rest (its start, every stop, its
 //! end) the state is rest whatever σ is. A time-scaled brake that reaches one is held there,
@@ -34,9 +38,10 @@
 //! the stop.
 //!
 //! # Performance
-//! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation;
-//! [`PathTimer::rest_point`] one closed-form transfer plus one evaluation. A resume on a
-//! full line piece runs one one-joint calculation (about a microsecond). No allocation.
+//! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation.
+//! [`PathTimer::rest_point`] and a brake or resume that time-scales fit their limits: a few
+//! rounds of peaks over the pieces of the stretch (microseconds). A resume on a full line
+//! piece runs one one-joint calculation (about a microsecond). No allocation.
 
 use super::profile::{Profile, Pva};
 use super::sync::{Trajectory, calculate};
