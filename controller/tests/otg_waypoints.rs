@@ -578,9 +578,11 @@ fn invalid_input_is_a_clean_error() {
 }
 
 /// How long a brake along the path takes, against the quickest stop of each joint on its
-/// own from the same state (which leaves the path): run with `--ignored --nocapture`.
+/// own from the same state (which leaves the path). Prints the figures with `--nocapture`,
+/// with those of the brake before the 1-D stops on every line piece and the fitted
+/// time-scale limits: time-scaling under limits that hold over the whole path, wherever it
+/// was the brake.
 #[test]
-#[ignore = "a measurement; prints figures"]
 fn brake_time_sweep() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (mut ratios, mut global_ratios, mut times) = (Vec::new(), Vec::new(), Vec::new());
@@ -589,6 +591,8 @@ fn brake_time_sweep() {
         let traj = plan(&inp);
         let (dg, eg) = PathTimer::new(&traj).scale_limits();
         let global = controller::otg::transfer::transfer(1.0, 0.0, 0.0, eg, dg).dur;
+        let (corners, stops) = traj.corner_counts();
+        let blends = corners > stops;
         for _ in 0..50 {
             let mut timer = PathTimer::new(&traj);
             let t_brake = rng.random_range(0.0..traj.duration());
@@ -613,7 +617,9 @@ fn brake_time_sweep() {
             }
             if bound > 0.05 {
                 ratios.push(took / bound);
-                global_ratios.push(global.max(took) / bound);
+                if blends {
+                    global_ratios.push(global.max(took) / bound);
+                }
             }
             times.push(took);
         }
@@ -635,4 +641,6 @@ fn brake_time_sweep() {
         pct(&mut global_ratios, 0.5),
         pct(&mut global_ratios, 0.9),
     );
+    // Measured 1.00 and 1.51 (8.4 and 21 with the whole path's limits).
+    assert!(pct(&mut ratios, 0.5) < 1.2 && pct(&mut ratios, 0.9) < 2.5);
 }

@@ -98,10 +98,16 @@ pub struct PathTimer {
     /// Limits of σ' and σ'' that hold over the whole trajectory.
     global: (f64, f64),
     duration: f64,
-    /// Set while the motion is a 1-D stop or restart on a full line piece.
+    /// Set while the motion is a 1-D stop or restart on a line piece.
     line: Option<LineMotion>,
     /// A resume asked for during such a stop, started once at rest.
     resume_pending: bool,
+    /// A brake asked for during a 1-D restart whose stop would not end on its piece,
+    /// started once the restart has rejoined the nominal trajectory.
+    brake_pending: bool,
+    /// A brake that runs on at σ = 1 to the start of line piece `.1` at path time `.0`,
+    /// then stops along it.
+    deferred: Option<(f64, usize)>,
     /// The part of the last `advance`'s dt past the end of the path.
     over: f64,
 }
@@ -128,6 +134,8 @@ impl PathTimer {
             duration: traj.duration(),
             line: None,
             resume_pending: false,
+            brake_pending: false,
+            deferred: None,
             over: 0.0,
         }
     }
@@ -194,6 +202,18 @@ impl PathTimer {
             return self.state(traj);
         }
         self.over = 0.0;
+        let mut dt = dt;
+        if let Some((t_stop, i)) = self.deferred {
+            if self.s + dt < t_stop {
+                self.s += dt;
+                return self.state(traj);
+            }
+            dt -= t_stop - self.s;
+            self.s = t_stop;
+            self.deferred = None;
+            let p = traj.piece(i);
+            self.line = Some(line_stop(traj, i, p.profile.at(0.0)));
+        }
         if let Some(lm) = self.line.as_mut() {
             if matches!(self.phase, PathPhase::Braking | PathPhase::Resuming) {
                 lm.tau += dt;
@@ -212,6 +232,9 @@ impl PathTimer {
                         self.phase = PathPhase::Running;
                         self.sigma = 1.0;
                         self.sigma_dot = 0.0;
+                        if core::mem::take(&mut self.brake_pending) {
+                            self.brake(traj);
+                        }
                     }
                 }
             }
@@ -310,7 +333,13 @@ impl PathTimer {
             _ => return,
         }
         if let Some(lm) = self.line {
-            self.line = Some(line_stop(traj, lm.piece, lm.now()));
+            let stop = line_stop(traj, lm.piece, lm.now());
+            if !fits(traj, &stop) {
+                // A restart about to rejoin a blend: brake once it has.
+                self.brake_pending = true;
+                return;
+            }
+            self.line = Some(stop);
         } else if traj.is_rest(self.s) {
             self.sigma = 0.0;
             self.sigma_dot = 0.0;
@@ -318,12 +347,15 @@ impl PathTimer {
             return;
         } else if let Some(lm) = self.line_stop_here(traj) {
             self.line = Some(lm);
-        } else {
-            if self.phase == PathPhase::Running {
-                // A brake during a time-scaled resume keeps the resume's limits: they were
-                // fitted to cover a stop from anywhere on it (see `fit_scale`).
-                (self.d, self.e) = self.fit_scale(traj, false);
+        } else if self.phase == PathPhase::Running {
+            (self.d, self.e) = self.fit_scale(traj, false);
+            match self.deferred_stop(traj) {
+                Some((t, i, _)) => self.deferred = Some((t, i)),
+                None => self.start_scale(0.0),
             }
+        } else {
+            // A brake during a time-scaled resume keeps the resume's limits: they were
+            // fitted to cover a stop from anywhere on it (see `fit_scale`).
             self.start_scale(0.0);
         }
         self.phase = PathPhase::Braking;
@@ -332,38 +364,28 @@ impl PathTimer {
     /// Resumes from rest, or once a brake in progress has come to rest, back to the
     /// nominal speed.
     pub fn resume(&mut self, traj: &WaypointTrajectory) {
+        self.brake_pending = false;
         match (self.phase, self.line) {
+            (PathPhase::Braking, None) if self.deferred.is_some() => {
+                // Still on the nominal trajectory: nothing to undo.
+                self.deferred = None;
+                self.phase = PathPhase::Running;
+            }
             (PathPhase::Braking, _) => self.resume_pending = true,
-            (PathPhase::Held, Some(lm)) if traj.piece(lm.piece).full => {
+            (PathPhase::Held, Some(lm)) => {
                 self.resume_pending = false;
-                let p = traj.piece(lm.piece);
-                let from = lm.now().p;
-                let end = p.profile.last().p;
-                let mut inp = Input {
-                    dofs: 1,
-                    ..Input::default()
-                };
-                inp.current.position[0] = from;
-                inp.target.position[0] = end;
-                inp.limits.max_velocity[0] = p.scalar[0];
-                inp.limits.max_acceleration[0] = p.scalar[1];
-                inp.limits.max_jerk[0] = p.scalar[2];
-                let mut one = Trajectory::default();
-                // A rest-to-rest move of one joint within valid limits (the piece was planned
-                // with them) cannot fail; if it did, the motion stays held.
-                if calculate(&inp, &mut one).is_ok() {
+                if let Some(prof) = line_restart(traj, lm.piece, lm.now().p) {
                     self.line = Some(LineMotion {
                         piece: lm.piece,
-                        prof: *one.profile(0),
+                        prof,
                         tau: 0.0,
                     });
                     self.phase = PathPhase::Resuming;
+                    return;
                 }
-            }
-            (PathPhase::Held, Some(_)) => {
-                // Stopped on a line piece that runs into a blend: the nominal trajectory
-                // passes the rest point (its arc length is monotone there), so time-scaling
-                // takes over from there.
+                // No 1-D restart (it would leave the piece): the nominal trajectory passes
+                // the rest point (its arc length is monotone on a line piece), so
+                // time-scaling takes over from there. A full piece always restarts.
                 self.s = self.path_time(traj);
                 self.line = None;
                 self.resume(traj);
@@ -398,7 +420,32 @@ impl PathTimer {
             return None;
         }
         let lm = line_stop(traj, i, p.profile.at(self.s - p.t0));
-        (p.full || lm.prof.last().p <= p.profile.last().p).then_some(lm)
+        fits(traj, &lm).then_some(lm)
+    }
+
+    /// A brake at σ = 1 where no 1-D stop fits (in a blend, or at the end of the line piece
+    /// before one): run on along the nominal trajectory to the start of the first line piece
+    /// ahead whose 1-D stop from there fits, and stop along it, when that rests sooner than
+    /// time-scaling under the fitted limits. Returns the path time of the switch, the piece and the
+    /// time to rest.
+    fn deferred_stop(&self, traj: &WaypointTrajectory) -> Option<(f64, usize, f64)> {
+        let scaled = transfer(1.0, 0.0, 0.0, self.e, self.d).dur;
+        let i = traj.locate(self.s);
+        for j in i + 1..traj.pieces() {
+            let p = traj.piece(j);
+            if p.t0 - self.s >= scaled {
+                break;
+            }
+            if p.stop[1] <= 0.0 {
+                continue;
+            }
+            let lm = line_stop(traj, j, p.profile.at(0.0));
+            let took = p.t0 - self.s + lm.prof.duration();
+            if fits(traj, &lm) && took < scaled {
+                return Some((p.t0, j, took));
+            }
+        }
+        None
     }
 
     /// The largest limits of σ' and σ'' found for a time-scale transfer from the current
@@ -454,8 +501,24 @@ impl PathTimer {
     /// The joint positions where the motion would come to rest if braked now.
     ///
     /// # Performance
-    /// One closed-form transfer and one trajectory evaluation (called every tick).
+    /// The choice of a brake (see [`PathTimer::brake`]) on a copy of the timer, then one
+    /// evaluation: a closed-form transfer on a line piece, a few microseconds where the
+    /// time-scale limits are fitted.
     pub fn rest_point(&self, traj: &WaypointTrajectory, out: &mut Joints) {
+        // What `brake` would do now, on a copy: the rest point follows from the same choice.
+        let mut t = *self;
+        t.brake(traj);
+        if t.brake_pending
+            && let Some(lm) = t.line
+        {
+            // A restart rejoins its blend first, then brakes from there at σ = 1.
+            let p = traj.piece(lm.piece);
+            t.line = None;
+            t.brake_pending = false;
+            t.s = p.t0 + p.profile.duration();
+            t.phase = PathPhase::Running;
+            t.brake(traj);
+        }
         let dofs = traj.dofs();
         let on_line = |i: usize, r: f64, out: &mut Joints| {
             let p = traj.piece(i);
@@ -463,37 +526,22 @@ impl PathTimer {
                 out[k] = p.start[k] + r * p.dir[k];
             }
         };
-        if let Some(lm) = &self.line {
-            let r = match self.phase {
-                PathPhase::Resuming => {
-                    let now = lm.now();
-                    now.p + stop_on_line(traj, lm.piece, now).dist
-                }
+        if let Some(lm) = &t.line {
+            let r = match t.phase {
                 PathPhase::Braking => lm.prof.last().p,
                 _ => lm.now().p,
             };
             on_line(lm.piece, r, out);
             return;
         }
-        let s = match self.phase {
-            // Braked exactly at a rest point, the motion is held there (see `brake`).
-            PathPhase::Running if traj.is_rest(self.s) => self.s,
-            PathPhase::Running | PathPhase::Resuming => {
-                // The same choice as `brake`.
-                if let Some(lm) = self.line_stop_here(traj) {
-                    on_line(lm.piece, lm.prof.last().p, out);
-                    return;
-                }
-                let (d, e) = if self.phase == PathPhase::Running {
-                    self.fit_scale(traj, false)
-                } else {
-                    (self.d, self.e)
-                };
-                let stop = self.s + transfer(self.sigma, self.sigma_dot, 0.0, e, d).dist;
-                stop.min(traj.rest_after(self.s))
-            }
-            PathPhase::Braking => (self.s0 + self.scale.last().p).min(traj.rest_after(self.s)),
-            PathPhase::Held | PathPhase::Finished => self.s,
+        if let Some((_, j)) = t.deferred {
+            let p = traj.piece(j);
+            on_line(j, line_stop(traj, j, p.profile.at(0.0)).prof.last().p, out);
+            return;
+        }
+        let s = match t.phase {
+            PathPhase::Braking => (t.s0 + t.scale.last().p).min(traj.rest_after(t.s)),
+            _ => t.s,
         };
         let mut q = KinState::default();
         traj.at_time(s.min(self.duration), &mut q);
@@ -514,6 +562,41 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
         prof: Profile::of_transfer(now, &stop_on_line(traj, i, now)),
         tau: 0.0,
     }
+}
+
+/// True when a 1-D stop ends on its line piece: a full piece (its nominal motion rests at
+/// the segment's end under the same limits), or one whose profile ends beyond the stop.
+fn fits(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
+    let p = traj.piece(stop.piece);
+    p.full || stop.prof.last().p <= p.profile.last().p
+}
+
+/// The 1-D restart from rest at arc length `from` on line piece `i` that rejoins the nominal
+/// trajectory at the piece's end, in its state there, under the segment's full limits. On a
+/// piece that runs into a blend, `None` when that motion would leave the piece.
+fn line_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<Profile> {
+    let p = traj.piece(i);
+    let end = p.profile.last();
+    let mut inp = Input {
+        dofs: 1,
+        ..Input::default()
+    };
+    inp.current.position[0] = from;
+    inp.target.position[0] = end.p;
+    if !p.full {
+        inp.target.velocity[0] = end.v;
+        inp.target.acceleration[0] = end.a;
+    }
+    inp.limits.max_velocity[0] = p.stop[0];
+    inp.limits.max_acceleration[0] = p.stop[1];
+    inp.limits.max_jerk[0] = p.stop[2];
+    let mut one = Trajectory::default();
+    // Rest to rest within valid limits (a full piece was planned with them) cannot fail; a
+    // restart into a moving target may, and then time-scaling takes over.
+    calculate(&inp, &mut one).ok()?;
+    let prof = *one.profile(0);
+    let (lo, hi) = prof.position_range();
+    (p.full || (lo >= from - 1e-12 && hi <= end.p + 1e-12)).then_some(prof)
 }
 
 /// The largest D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k` over the

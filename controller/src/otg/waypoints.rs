@@ -810,6 +810,11 @@ impl WaypointTrajectory {
         lo
     }
 
+    /// Number of pieces.
+    pub(crate) fn pieces(&self) -> usize {
+        self.n
+    }
+
     /// Piece `i` (clamped to the last).
     pub(crate) fn piece(&self, i: usize) -> &Piece {
         &self.pieces[i.min(self.n.max(1) - 1)]
