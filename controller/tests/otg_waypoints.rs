@@ -586,6 +586,7 @@ fn invalid_input_is_a_clean_error() {
 fn brake_time_sweep() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (mut ratios, mut global_ratios, mut times) = (Vec::new(), Vec::new(), Vec::new());
+    let mut lost = Vec::new();
     for seed in 0..24 {
         let inp = polyline(seed);
         let traj = plan(&inp);
@@ -615,6 +616,15 @@ fn brake_time_sweep() {
                 timer.advance(&traj, DT);
                 took += DT;
             }
+            // Resume: the time lost against the nominal trajectory from the rest point on.
+            let left = traj.duration() - timer.path_time(&traj);
+            timer.resume(&traj);
+            let mut back = 0.0;
+            while !timer.is_finished() {
+                timer.advance(&traj, DT);
+                back += DT;
+            }
+            lost.push(back - left);
             if bound > 0.05 {
                 ratios.push(took / bound);
                 if blends {
@@ -641,6 +651,13 @@ fn brake_time_sweep() {
         pct(&mut global_ratios, 0.5),
         pct(&mut global_ratios, 0.9),
     );
-    // Measured 1.00 and 1.51 (8.4 and 21 with the whole path's limits).
+    eprintln!(
+        "resume after them: time lost p50 {:.3} s, p90 {:.3}, max {:.3}",
+        pct(&mut lost, 0.5),
+        pct(&mut lost, 0.9),
+        pct(&mut lost, 1.0)
+    );
+    // Measured 1.00 and 1.51 (8.4 and 21 with the whole path's limits), and 0.27 s.
     assert!(pct(&mut ratios, 0.5) < 1.2 && pct(&mut ratios, 0.9) < 2.5);
+    assert!(pct(&mut lost, 0.9) < 0.6);
 }
