@@ -490,12 +490,8 @@ impl Executor {
                     let k = self.timer.advance(&self.program.moves[step], budget);
                     self.write_move(step, &k);
                     match self.timer.phase() {
-                        PathPhase::Held => {
-                            self.report_rest(&mut out);
-                            return out;
-                        }
-                        PathPhase::Finished if self.braking => {
-                            // Braked onto the end of the move: at rest there.
+                        // Held, or braked onto the end of the move: at rest there.
+                        PathPhase::Held | PathPhase::Finished if self.braking => {
                             self.report_rest(&mut out);
                             return out;
                         }
@@ -513,11 +509,7 @@ impl Executor {
                     let over = self.line.advance(budget);
                     self.write_jaw(step);
                     match self.line.phase() {
-                        Phase::Held => {
-                            self.report_rest(&mut out);
-                            return out;
-                        }
-                        Phase::Done if self.braking => {
+                        Phase::Held | Phase::Done if self.braking => {
                             self.report_rest(&mut out);
                             return out;
                         }
