@@ -2,8 +2,8 @@
 //! weights (some zero), corridor widths from 1e-6 to 0.5, every braking reserve, polylines
 //! with duplicate points, exact reversals, tiny and long segments, up to 256 waypoints.
 //! Every plan must succeed, stay within the limits and the corridor, end exactly, never be
-//! slower than stopping at every waypoint, and survive a brake and a resume. (150 cases here,
-//! about 10 s; 3000 were run once, all passing.)
+//! slower than stopping at every waypoint, and survive a brake and a resume (150 cases, about
+//! 10 s; 3000 were run once, all passing) and brakes and resumes toggled at random.
 #![allow(clippy::unwrap_used)]
 
 use controller::motion::{JointLimits, Line};
@@ -160,4 +160,87 @@ fn adversarial_polylines_plan_run_and_brake_within_the_limits_and_the_corridor()
         }
     }
     eprintln!("{stops} stops at {corners} corners");
+}
+
+/// Brake and resume toggled at random ticks (up to 40 times a case) on adversarial
+/// polylines: the limits and the corridor hold, every brake from a running motion rests
+/// exactly where `rest_point` said, and the path ends exactly. (400 cases here, about 2 s;
+/// 5000 were run once, all passing.)
+#[test]
+fn toggled_brakes_on_adversarial_polylines_keep_the_limits_the_corridor_and_their_rest_points() {
+    use controller::otg::PathPhase;
+    let mut traj = Box::<WaypointTrajectory>::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (mut predicted, mut toggles) = (0usize, 0usize);
+    for seed in 1000..1400 {
+        let inp = case(seed);
+        WaypointTrajectory::plan(&inp, &mut traj).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let ticks = (traj.duration() / DT).ceil() as usize;
+        if ticks > 20_000 {
+            continue;
+        }
+        let tol = inp.delta * (1.0 + 1e-9) + 1e-12;
+        let wp = &inp.waypoints[..inp.count];
+        let deviation = |q: &KinState| polyline_distance(inp.dofs, &inp.weights, wp, &q.position);
+        let mut timer = PathTimer::new(&traj);
+        let (mut worst, mut prev, mut st) = (0.0f64, None, timer.state(&traj));
+        let mut want: Option<[f64; MAX_DOFS]> = None;
+        let (mut next, mut here, mut guard) = (rng.random_range(1..(ticks / 3).max(2)), 0, 0);
+        while !timer.is_finished() {
+            st = timer.advance(&traj, DT);
+            check_limits(&inp, &st, &prev, &mut worst);
+            assert!(
+                deviation(&st) <= tol,
+                "seed {seed}: corridor {}",
+                deviation(&st)
+            );
+            prev = Some(st);
+            if timer.phase() == PathPhase::Held
+                && let Some(p) = want.take()
+            {
+                for k in 0..inp.dofs {
+                    let (got, p) = (st.position[k], p[k]);
+                    assert!(
+                        (got - p).abs() <= 1e-9 * p.abs().max(1.0),
+                        "seed {seed}: rests at {got}, not {p}"
+                    );
+                }
+                predicted += 1;
+            }
+            next = next.saturating_sub(1);
+            if next == 0 && here < 40 {
+                (next, here, toggles) = (rng.random_range(1..300), here + 1, toggles + 1);
+                want = None;
+                match timer.phase() {
+                    PathPhase::Running => {
+                        let mut p = [0.0; MAX_DOFS];
+                        timer.rest_point(&traj, &mut p);
+                        want = Some(p);
+                        timer.brake(&traj);
+                    }
+                    PathPhase::Resuming => timer.brake(&traj),
+                    _ => timer.resume(&traj),
+                }
+            } else if here >= 40 && timer.phase() == PathPhase::Held {
+                timer.resume(&traj);
+            }
+            guard += 1;
+            assert!(
+                guard < 20 * ticks + 1_000_000,
+                "seed {seed}: never finishes"
+            );
+        }
+        assert!(worst <= 1.0 + 1e-9, "seed {seed}: limits {worst}");
+        for k in 0..inp.dofs {
+            let end = inp.waypoints[inp.count - 1][k];
+            assert!(
+                (st.position[k] - end).abs() <= 1e-8 * end.abs().max(1.0),
+                "seed {seed}: end"
+            );
+        }
+    }
+    assert!(
+        predicted > 100 && toggles > 5000,
+        "{predicted} rests of {toggles} toggles"
+    );
 }
