@@ -64,12 +64,16 @@ pub enum PathPhase {
     Finished,
 }
 
-/// A motion off the nominal timing on a full line piece: its arc length follows `prof`.
+/// A motion off the nominal timing along a line piece's segment: its arc length follows
+/// `prof`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct LineMotion {
     piece: usize,
     prof: Profile,
     tau: f64,
+    /// A restart that rests at the segment's far waypoint (`Piece::reach`), from where the
+    /// next segment's line piece restarts.
+    to_corner: bool,
 }
 
 impl LineMotion {
@@ -224,6 +228,18 @@ impl PathTimer {
                         if self.resume_pending {
                             self.resume(traj);
                         }
+                    } else if lm.to_corner {
+                        // At rest on the corner's waypoint: restart along the next segment.
+                        match next_line(traj, lm.piece).and_then(|j| {
+                            let from = -traj.piece(j).back;
+                            restart(traj, j, from).or_else(|| corner_restart(traj, j, from))
+                        }) {
+                            Some(mut next) => {
+                                next.tau = over;
+                                self.line = Some(next);
+                            }
+                            None => self.phase = PathPhase::Held,
+                        }
                     } else {
                         // At rest at the segment's end, as the nominal trajectory is.
                         let p = traj.piece(lm.piece);
@@ -334,7 +350,12 @@ impl PathTimer {
         }
         if let Some(lm) = self.line {
             let stop = line_stop(traj, lm.piece, lm.now());
-            if !fits(traj, &stop) {
+            let ok = if lm.to_corner {
+                fits_before_corner(traj, &stop)
+            } else {
+                fits(traj, &stop)
+            };
+            if !ok {
                 // A restart about to rejoin a blend: brake once it has.
                 self.brake_pending = true;
                 return;
@@ -379,13 +400,25 @@ impl PathTimer {
                         piece: lm.piece,
                         prof,
                         tau: 0.0,
+                        to_corner: false,
                     });
                     self.phase = PathPhase::Resuming;
                     return;
                 }
-                // No 1-D restart (it would leave the piece): the nominal trajectory passes
-                // the rest point (its arc length is monotone on a line piece), so
-                // time-scaling takes over from there. A full piece always restarts.
+                if let Some(c) = corner_restart(traj, lm.piece, lm.now().p) {
+                    self.line = Some(c);
+                    self.phase = PathPhase::Resuming;
+                    return;
+                }
+                // No 1-D restart (one-joint calculations that cannot fail within valid
+                // limits): where the nominal trajectory passes the rest point (its arc length
+                // is monotone on a line piece), time-scaling takes over from there; off it the
+                // motion stays held.
+                let r = lm.now().p;
+                let p = traj.piece(lm.piece);
+                if !(0.0..=p.profile.last().p).contains(&r) {
+                    return;
+                }
                 self.s = self.path_time(traj);
                 self.line = None;
                 self.resume(traj);
@@ -561,6 +594,7 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
         piece: i,
         prof: Profile::of_transfer(now, &stop_on_line(traj, i, now)),
         tau: 0.0,
+        to_corner: false,
     }
 }
 
@@ -569,6 +603,54 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
 fn fits(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
     let p = traj.piece(stop.piece);
     p.full || stop.prof.last().p <= p.profile.last().p
+}
+
+/// True when a 1-D stop from a motion headed for the segment's far waypoint ends before it
+/// (always, for a time-optimal rest-to-rest motion under the same limits).
+fn fits_before_corner(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
+    stop.prof.last().p <= traj.piece(stop.piece).reach
+}
+
+/// `line_restart` as a motion.
+fn restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<LineMotion> {
+    line_restart(traj, i, from).map(|prof| LineMotion {
+        piece: i,
+        prof,
+        tau: 0.0,
+        to_corner: false,
+    })
+}
+
+/// The 1-D move from rest at arc length `from` on line piece `i`'s segment to rest at the
+/// waypoint it heads for, under the segment's full limits: a restart that skips the blend
+/// there by stopping on its corner.
+fn corner_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<LineMotion> {
+    let p = traj.piece(i);
+    if p.stop[1] <= 0.0 || p.full {
+        return None;
+    }
+    let mut inp = Input {
+        dofs: 1,
+        ..Input::default()
+    };
+    inp.current.position[0] = from;
+    inp.target.position[0] = p.reach;
+    inp.limits.max_velocity[0] = p.stop[0];
+    inp.limits.max_acceleration[0] = p.stop[1];
+    inp.limits.max_jerk[0] = p.stop[2];
+    let mut one = Trajectory::default();
+    calculate(&inp, &mut one).ok()?;
+    Some(LineMotion {
+        piece: i,
+        prof: *one.profile(0),
+        tau: 0.0,
+        to_corner: true,
+    })
+}
+
+/// The first line piece after piece `i`.
+fn next_line(traj: &WaypointTrajectory, i: usize) -> Option<usize> {
+    (i + 1..traj.pieces()).find(|&j| traj.piece(j).stop[1] > 0.0)
 }
 
 /// The 1-D restart from rest at arc length `from` on line piece `i` that rejoins the nominal

@@ -153,6 +153,10 @@ pub(crate) struct Piece {
     /// A line piece's full scalar limits, without the reserve: those of a 1-D stop along
     /// its segment (zero for a blend).
     pub(crate) stop: [f64; 3],
+    /// A line piece's segment in its arc length: from `-back` (the waypoint it leaves) to
+    /// `reach` (the waypoint it heads for). Motions off the nominal timing may use all of it.
+    pub(crate) back: f64,
+    pub(crate) reach: f64,
 }
 
 impl Default for Piece {
@@ -166,6 +170,8 @@ impl Default for Piece {
             full: false,
             scalar: [0.0; 3],
             stop: [0.0; 3],
+            back: 0.0,
+            reach: 0.0,
         }
     }
 }
@@ -737,6 +743,8 @@ impl WaypointTrajectory {
                 full,
                 scalar: chain.limits(i, va, vb),
                 stop: slim_full[i],
+                back: ha,
+                reach: len[i] - ha,
             })?;
             t += prof.duration();
             if vb == 0.0 && out.nrests < MAX_WAYPOINTS {
@@ -772,6 +780,8 @@ impl WaypointTrajectory {
                         full: false,
                         scalar: [0.0; 3],
                         stop: [0.0; 3],
+                        back: 0.0,
+                        reach: 0.0,
                     })?;
                     t += phi.duration();
                 } else {
