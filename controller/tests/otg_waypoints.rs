@@ -281,7 +281,7 @@ fn duration_ratio_sweep() {
     ];
     for ((shortest, longest), deltas) in cases {
         for &delta in deltas {
-            for reserve in [0.2, 0.1, 0.01] {
+            for reserve in [0.2, 0.1, 0.05, 0.01] {
                 let mut ratios = Vec::new();
                 let (mut corners, mut stops) = (0, 0);
                 for seed in 0..24 {

@@ -29,12 +29,13 @@
 //! sampling of every blend plus a Lipschitz margin (see [`super::blend::deviation_bound`]).
 //!
 //! **Braking reserve.** Blends and the line pieces next to them are planned with
-//! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax). The
-//! reserve is what lets [`super::path_timer::PathTimer`] brake them by time-scaling within
-//! the limits. A line piece between two stops (or the ends) is planned at the full limits:
-//! the timer brakes it with a 1-D stop along its segment, which needs no reserve. So a path
-//! of two waypoints takes exactly as long as one `motion::Line`, and the corner choice
-//! weighs a stop's full-limit segments against a blend's reserve.
+//! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax; default
+//! reserve 0.05). The reserve is what lets [`super::path_timer::PathTimer`] brake them by
+//! time-scaling within the limits, which it does only as a last resort: it brakes with 1-D
+//! stops along line pieces at the full limits wherever it can, which need no reserve. A line
+//! piece between two stops (or the ends) is planned at the full limits. So a path of two
+//! waypoints takes exactly as long as one `motion::Line`, and the corner choice weighs a
+//! stop's full-limit segments against a blend's reserve.
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the corner-speed
@@ -117,8 +118,9 @@ pub struct WaypointInput {
     /// Corridor weights w_k ≥ 0 of the norm `sqrt(Σ (w_k Δq_k)²)`.
     pub weights: Joints,
     /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
-    /// [0.01, 0.9], on the pieces that are time-scaled (blends and the line pieces next to
-    /// them). Larger is a quicker path brake there and a slower nominal trajectory.
+    /// [0.01, 0.9], on the pieces that may be time-scaled (blends and the line pieces next to
+    /// them); default 0.05. Larger is a quicker time-scaled brake and resume, and a slower
+    /// nominal trajectory.
     pub brake_reserve: f64,
 }
 
@@ -131,7 +133,7 @@ impl Default for WaypointInput {
             limits: Limits::default(),
             delta: 0.0,
             weights: [1.0; MAX_DOFS],
-            brake_reserve: 0.2,
+            brake_reserve: 0.05,
         }
     }
 }
