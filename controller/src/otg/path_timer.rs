@@ -369,10 +369,12 @@ impl PathTimer {
         } else if let Some(lm) = self.line_stop_here(traj) {
             self.line = Some(lm);
         } else if self.phase == PathPhase::Running {
-            (self.d, self.e) = self.fit_scale(traj, false);
             match self.deferred_stop(traj) {
                 Some((t, i, _)) => self.deferred = Some((t, i)),
-                None => self.start_scale(0.0),
+                None => {
+                    (self.d, self.e) = self.fit_scale(traj, false);
+                    self.start_scale(0.0);
+                }
             }
         } else {
             // A brake during a time-scaled resume keeps the resume's limits: they were
@@ -459,10 +461,12 @@ impl PathTimer {
     /// A brake at σ = 1 where no 1-D stop fits (in a blend, or at the end of the line piece
     /// before one): run on along the nominal trajectory to the start of the first line piece
     /// ahead whose 1-D stop from there fits, and stop along it, when that rests sooner than
-    /// time-scaling under the fitted limits. Returns the path time of the switch, the piece and the
-    /// time to rest.
+    /// time-scaling under the whole path's limits would. (Limits fitted to the stretch are
+    /// larger, but fitting them costs microseconds, and `rest_point` makes this choice every
+    /// tick; in the brake sweep every deferred stop rested within 1 s.) Returns the path
+    /// time of the switch, the piece and the time to rest.
     fn deferred_stop(&self, traj: &WaypointTrajectory) -> Option<(f64, usize, f64)> {
-        let scaled = transfer(1.0, 0.0, 0.0, self.e, self.d).dur;
+        let scaled = transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur;
         let i = traj.locate(self.s);
         for j in i + 1..traj.pieces() {
             let p = traj.piece(j);
