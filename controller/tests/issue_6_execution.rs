@@ -485,3 +485,48 @@ fn a_stuck_joint_faults_on_tracking_and_brakes() {
     assert!(kinds(&out).contains(&EventKind::Held));
     assert_limits(&r, &out.states);
 }
+
+#[test]
+fn an_estop_anywhere_on_the_first_move_rests_within_a_second_where_predicted() {
+    // The first move blends one corner; an e-stop at any tick of it (every 37th) brakes
+    // along the path (a 1-D stop on a line piece, deferred through the blend if need be),
+    // rests where `rest_point` said one tick before, and within a second.
+    let r = rig();
+    let b = handoff_path(&r, 11);
+    let first = b.program(&r, &r.start).step_durations[0];
+    let mut worst = 0usize;
+    for at in (1..(first / DT) as usize).step_by(37) {
+        let mut core = core(&r, KinematicPlantConfig::default());
+        core.offer(b.program(&r, &r.start), &r.start).unwrap();
+        let mut predicted = None;
+        let mut stopped = None;
+        let out = run(&mut core, at + 1500, |k, c| {
+            if k == at {
+                predicted = Some(c.executor().rest_point());
+                c.command(CommandKind::EStop, 5, "");
+            }
+            if k > at && stopped.is_none() && c.at_rest() {
+                stopped = Some(k - at);
+            }
+        });
+        let took = stopped.unwrap_or_else(|| panic!("e-stop at tick {at} never rests"));
+        worst = worst.max(took);
+        let rest = out.states.last().unwrap().p;
+        let want = predicted.unwrap();
+        for a in 0..2 {
+            for j in 0..5 {
+                assert!(
+                    (rest[a][j] - want[a][j]).abs() < 1e-9,
+                    "e-stop at tick {at}"
+                );
+            }
+        }
+        assert!(
+            corridor_deviation(&r, &b.path, &r.start, &out.states)
+                <= r.robot.setup.corridor.delta + 1e-9
+        );
+        assert_limits(&r, &out.states);
+    }
+    eprintln!("slowest e-stop: {worst} ticks");
+    assert!(worst <= 1000, "an e-stop took {worst} ticks to rest");
+}
