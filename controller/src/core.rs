@@ -22,8 +22,9 @@ use crate::accept::Rejection;
 use crate::executor::{Executor, Happening, Program};
 use crate::machine::{Action, Machine};
 
-/// Capacity of the per-tick event queue.
-pub const EVENT_CAPACITY: usize = 32;
+/// Capacity of the per-tick event queue: a tick can run through every step of a path (steps
+/// that take no time), three events each, besides the path's own events and the commands'.
+pub const EVENT_CAPACITY: usize = 3 * shm_types::MAX_STEPS + 16;
 
 /// Controller reason codes carried in `Event::reason` for faults.
 pub mod fault_code {

@@ -260,11 +260,21 @@ pub enum Happening {
     GeneratorFailed(usize),
 }
 
-/// Up to four happenings per tick, allocation-free.
-#[derive(Debug, Clone, Copy, Default)]
+/// The happenings of one tick, allocation-free. A tick can run through every step (moves
+/// and jaw moves of zero length, dwells of zero), with at most three happenings each.
+#[derive(Debug, Clone, Copy)]
 pub struct Happenings {
-    items: [Option<Happening>; 4],
+    items: [Option<Happening>; 3 * MAX_STEPS + 2],
     n: usize,
+}
+
+impl Default for Happenings {
+    fn default() -> Self {
+        Self {
+            items: [None; 3 * MAX_STEPS + 2],
+            n: 0,
+        }
+    }
 }
 
 impl Happenings {
@@ -493,6 +503,13 @@ impl Executor {
                         // Held, or braked onto the end of the move: at rest there.
                         PathPhase::Held | PathPhase::Finished if self.braking => {
                             self.report_rest(&mut out);
+                            return out;
+                        }
+                        PathPhase::Held => {
+                            // Held without a brake: a resume found no way to restart (its
+                            // one-joint calculations failed). Report it; the core faults.
+                            out.push(Happening::GeneratorFailed(step));
+                            self.abandon();
                             return out;
                         }
                         PathPhase::Finished => {

@@ -530,3 +530,27 @@ fn an_estop_anywhere_on_the_first_move_rests_within_a_second_where_predicted() {
     eprintln!("slowest e-stop: {worst} ticks");
     assert!(worst <= 1000, "an e-stop took {worst} ticks to rest");
 }
+
+#[test]
+fn a_path_of_many_steps_that_take_no_time_reports_every_step_and_its_end() {
+    // Sixteen jaw steps to where the jaw already is, without dwell: they all start and end
+    // in the first tick, and none of their events is lost.
+    let r = rig();
+    let mut core = core(&r, KinematicPlantConfig::default());
+    let jaw = r.start[1][shm_types::JAW];
+    let mut b = shm_types::PathBuilder::new(12, 112, "free_handoff");
+    for _ in 0..shm_types::MAX_STEPS {
+        b.jaw(ArmId::Gripper, jaw, 0.0, 0).unwrap();
+    }
+    let path = TestPath { path: b.build() };
+    core.offer(path.program(&r, &r.start), &r.start).unwrap();
+    let out = run(&mut core, 3, |_, _| {});
+    let k = kinds(&out);
+    let count = |kind: EventKind| k.iter().filter(|e| **e == kind).count();
+    assert_eq!(
+        count(EventKind::StepFinished),
+        shm_types::MAX_STEPS,
+        "{k:?}"
+    );
+    assert_eq!(count(EventKind::PathFinished), 1, "{k:?}");
+}

@@ -163,8 +163,8 @@ fn adversarial_polylines_plan_run_and_brake_within_the_limits_and_the_corridor()
 }
 
 /// Brake and resume toggled at random ticks (up to 40 times a case) on adversarial
-/// polylines: the limits and the corridor hold, every brake from a running motion rests
-/// exactly where `rest_point` said, and the path ends exactly. (400 cases here, about 2 s;
+/// polylines: the limits and the corridor hold, every brake from a running or resuming
+/// motion rests exactly where `rest_point` said, and the path ends exactly. (400 cases here, about 2 s;
 /// 5000 were run once, all passing.)
 #[test]
 fn toggled_brakes_on_adversarial_polylines_keep_the_limits_the_corridor_and_their_rest_points() {
@@ -212,13 +212,12 @@ fn toggled_brakes_on_adversarial_polylines_keep_the_limits_the_corridor_and_thei
                 (next, here, toggles) = (rng.random_range(1..300), here + 1, toggles + 1);
                 want = None;
                 match timer.phase() {
-                    PathPhase::Running => {
+                    PathPhase::Running | PathPhase::Resuming => {
                         let mut p = [0.0; MAX_DOFS];
                         timer.rest_point(&traj, &mut p);
                         want = Some(p);
                         timer.brake(&traj);
                     }
-                    PathPhase::Resuming => timer.brake(&traj),
                     _ => timer.resume(&traj),
                 }
             } else if here >= 40 && timer.phase() == PathPhase::Held {

@@ -230,6 +230,10 @@ impl PathTimer {
                         }
                     } else if lm.to_corner {
                         // At rest on the corner's waypoint: restart along the next segment.
+                        if core::mem::take(&mut self.brake_pending) {
+                            self.phase = PathPhase::Held;
+                            return self.state(traj);
+                        }
                         match next_line(traj, lm.piece).and_then(|j| {
                             let from = -traj.piece(j).back;
                             restart(traj, j, from).or_else(|| corner_restart(traj, j, from))
@@ -243,14 +247,18 @@ impl PathTimer {
                     } else {
                         // At rest at the segment's end, as the nominal trajectory is.
                         let p = traj.piece(lm.piece);
-                        self.s = p.t0 + p.profile.duration() + over;
+                        self.s = p.t0 + p.profile.duration();
                         self.line = None;
                         self.phase = PathPhase::Running;
                         self.sigma = 1.0;
                         self.sigma_dot = 0.0;
                         if core::mem::take(&mut self.brake_pending) {
+                            // Brake from the rejoining point, as `rest_point` predicted, then
+                            // spend the rest of the tick on the brake.
                             self.brake(traj);
+                            return self.advance(traj, over);
                         }
+                        self.s += over;
                     }
                 }
             }
@@ -350,17 +358,20 @@ impl PathTimer {
         }
         if let Some(lm) = self.line {
             let stop = line_stop(traj, lm.piece, lm.now());
-            let ok = if lm.to_corner {
-                fits_before_corner(traj, &stop)
+            if lm.to_corner {
+                // The rest of a restart to the corner's waypoint is a stop there at the full
+                // limits: keep it where the quickest stop would not end before the waypoint
+                // (in exact arithmetic they end together late in the restart).
+                if fits_before_corner(traj, &stop) {
+                    self.line = Some(stop);
+                }
+            } else if fits(traj, &stop) {
+                self.line = Some(stop);
             } else {
-                fits(traj, &stop)
-            };
-            if !ok {
                 // A restart about to rejoin a blend: brake once it has.
                 self.brake_pending = true;
                 return;
             }
-            self.line = Some(stop);
         } else if traj.is_rest(self.s) {
             self.sigma = 0.0;
             self.sigma_dot = 0.0;
