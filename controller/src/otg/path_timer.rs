@@ -644,23 +644,41 @@ fn corner_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<Line
     if p.stop[1] <= 0.0 || p.full {
         return None;
     }
+    let prof = one_joint(
+        traj,
+        i,
+        from,
+        Pva {
+            p: p.reach,
+            ..Pva::default()
+        },
+    )?;
+    Some(LineMotion {
+        piece: i,
+        prof,
+        tau: 0.0,
+        to_corner: true,
+    })
+}
+
+/// The time-optimal 1-D motion from rest at arc length `from` to `to` along line piece `i`'s
+/// segment, under the segment's full limits.
+fn one_joint(traj: &WaypointTrajectory, i: usize, from: f64, to: Pva) -> Option<Profile> {
+    let p = traj.piece(i);
     let mut inp = Input {
         dofs: 1,
         ..Input::default()
     };
     inp.current.position[0] = from;
-    inp.target.position[0] = p.reach;
+    inp.target.position[0] = to.p;
+    inp.target.velocity[0] = to.v;
+    inp.target.acceleration[0] = to.a;
     inp.limits.max_velocity[0] = p.stop[0];
     inp.limits.max_acceleration[0] = p.stop[1];
     inp.limits.max_jerk[0] = p.stop[2];
     let mut one = Trajectory::default();
     calculate(&inp, &mut one).ok()?;
-    Some(LineMotion {
-        piece: i,
-        prof: *one.profile(0),
-        tau: 0.0,
-        to_corner: true,
-    })
+    Some(*one.profile(0))
 }
 
 /// The first line piece after piece `i`.
@@ -674,24 +692,17 @@ fn next_line(traj: &WaypointTrajectory, i: usize) -> Option<usize> {
 fn line_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<Profile> {
     let p = traj.piece(i);
     let end = p.profile.last();
-    let mut inp = Input {
-        dofs: 1,
-        ..Input::default()
+    let target = if p.full {
+        Pva {
+            p: end.p,
+            ..Pva::default()
+        }
+    } else {
+        end
     };
-    inp.current.position[0] = from;
-    inp.target.position[0] = end.p;
-    if !p.full {
-        inp.target.velocity[0] = end.v;
-        inp.target.acceleration[0] = end.a;
-    }
-    inp.limits.max_velocity[0] = p.stop[0];
-    inp.limits.max_acceleration[0] = p.stop[1];
-    inp.limits.max_jerk[0] = p.stop[2];
-    let mut one = Trajectory::default();
     // Rest to rest within valid limits (a full piece was planned with them) cannot fail; a
     // restart into a moving target may, and then time-scaling takes over.
-    calculate(&inp, &mut one).ok()?;
-    let prof = *one.profile(0);
+    let prof = one_joint(traj, i, from, target)?;
     let (lo, hi) = prof.position_range();
     (p.full || (lo >= from - 1e-12 && hi <= end.p + 1e-12)).then_some(prof)
 }

@@ -1632,6 +1632,16 @@ impl Driver {
                     ));
                     out.push(format!("{size}: {what}"));
                 }
+                None if stderr.contains("/dev/shm has") && waits.contains("synchronize_rcu") => {
+                    // The controller refused (its message is on stderr) and was on its way
+                    // out, held up in the kernel: the last process of a mount namespace
+                    // tears the tmpfs down on exit, which waits for an RCU grace period
+                    // (seen in CI, three times). The refusal is what this fault checks.
+                    out.push(format!(
+                        "{size}: refused (\"{line}\"), but its exit waited over 30 s in the \
+                         kernel ({waits})"
+                    ));
+                }
                 None if !retried => {
                     // Seen once in CI (not reproduced in 8 runs under load): the controller
                     // neither refused nor exited. Reported with where it waited, and tried
