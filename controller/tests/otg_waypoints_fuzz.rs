@@ -95,6 +95,21 @@ fn check_limits(inp: &WaypointInput, s: &KinState, prev: &Option<KinState>, wors
     }
 }
 
+/// The run stayed within the limits (`worst` ≤ 1 + 1e-9) and ends exactly on the last
+/// waypoint.
+fn assert_ends_within_the_limits(inp: &WaypointInput, st: &KinState, worst: f64, what: &str) {
+    assert!(worst <= 1.0 + 1e-9, "{what}: limits {worst}");
+    for k in 0..inp.dofs {
+        let end = inp.waypoints[inp.count - 1][k];
+        let got = st.position[k];
+        assert!(
+            (got - end).abs() <= 1e-8 * end.abs().max(1.0),
+            "{what}: joint {k} ends at {got} not {end}, count {}",
+            inp.count
+        );
+    }
+}
+
 #[test]
 fn adversarial_polylines_plan_run_and_brake_within_the_limits_and_the_corridor() {
     let mut traj = Box::<WaypointTrajectory>::default();
@@ -148,16 +163,12 @@ fn adversarial_polylines_plan_run_and_brake_within_the_limits_and_the_corridor()
                 "seed {seed}: never finishes"
             );
         }
-        assert!(worst <= 1.0 + 1e-9, "seed {seed}: limits {worst}");
-        for k in 0..inp.dofs {
-            let end = inp.waypoints[inp.count - 1][k];
-            assert!(
-                (st.position[k] - end).abs() <= 1e-8 * end.abs().max(1.0),
-                "seed {seed}: joint {k} ends at {} not {end}, brake at {brake_at} of {ticks}, count {}",
-                st.position[k],
-                inp.count
-            );
-        }
+        assert_ends_within_the_limits(
+            &inp,
+            &st,
+            worst,
+            &format!("seed {seed}, brake at {brake_at} of {ticks}"),
+        );
     }
     eprintln!("{stops} stops at {corners} corners");
 }
@@ -229,14 +240,7 @@ fn toggled_brakes_on_adversarial_polylines_keep_the_limits_the_corridor_and_thei
                 "seed {seed}: never finishes"
             );
         }
-        assert!(worst <= 1.0 + 1e-9, "seed {seed}: limits {worst}");
-        for k in 0..inp.dofs {
-            let end = inp.waypoints[inp.count - 1][k];
-            assert!(
-                (st.position[k] - end).abs() <= 1e-8 * end.abs().max(1.0),
-                "seed {seed}: end"
-            );
-        }
+        assert_ends_within_the_limits(&inp, &st, worst, &format!("seed {seed}"));
     }
     assert!(
         predicted > 100 && toggles > 5000,
