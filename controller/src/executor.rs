@@ -131,11 +131,6 @@ impl Program {
         self.retime(timing, start)
     }
 
-    /// Move step `step`'s trajectory (a default, empty one for other steps).
-    pub fn trajectory(&self, step: usize) -> Option<&WaypointTrajectory> {
-        self.moves.get(step)
-    }
-
     fn retime(&mut self, timing: &Timing, start: &Joints2) -> Result<(), (usize, OtgError)> {
         let mut q = *start;
         let mut total = 0.0;

@@ -82,7 +82,23 @@ fn stop_at_every_waypoint(inp: &WaypointInput) -> f64 {
         .sum()
 }
 
-fn check_limits(inp: &WaypointInput, s: &KinState, prev: &Option<KinState>, worst: &mut f64) {
+/// One sampled state: finite, inside the corridor (panics otherwise, naming `seed`), and its
+/// largest ratio to the limits folded into `worst`.
+fn check_limits(
+    inp: &WaypointInput,
+    s: &KinState,
+    prev: &Option<KinState>,
+    worst: &mut f64,
+    seed: u64,
+) {
+    let tol = inp.delta * (1.0 + 1e-9) + 1e-12;
+    let d = polyline_distance(
+        inp.dofs,
+        &inp.weights,
+        &inp.waypoints[..inp.count],
+        &s.position,
+    );
+    assert!(d <= tol, "seed {seed}: corridor {d}");
     let l = &inp.limits;
     for k in 0..inp.dofs {
         assert!(s.position[k].is_finite() && s.velocity[k].is_finite());
@@ -131,9 +147,6 @@ fn adversarial_polylines_plan_run_and_brake_within_the_limits_and_the_corridor()
             traj.max_deviation() <= inp.delta,
             "seed {seed}: reported deviation"
         );
-        let tol = inp.delta * (1.0 + 1e-9) + 1e-12;
-        let wp = &inp.waypoints[..inp.count];
-        let deviation = |q: &KinState| polyline_distance(inp.dofs, &inp.weights, wp, &q.position);
         // The nominal trajectory, then a brake at a random tick and a resume to the end.
         let ticks = (traj.duration() / DT).ceil() as usize;
         let brake_at = rng.random_range(0..ticks.max(1));
@@ -150,12 +163,7 @@ fn adversarial_polylines_plan_run_and_brake_within_the_limits_and_the_corridor()
                 timer.resume(&traj);
             }
             st = timer.advance(&traj, DT);
-            check_limits(&inp, &st, &prev, &mut worst);
-            assert!(
-                deviation(&st) <= tol,
-                "seed {seed}: corridor {}",
-                deviation(&st)
-            );
+            check_limits(&inp, &st, &prev, &mut worst, seed);
             prev = Some(st);
             guard += 1;
             assert!(
@@ -190,21 +198,13 @@ fn toggled_brakes_on_adversarial_polylines_keep_the_limits_the_corridor_and_thei
         if ticks > 20_000 {
             continue;
         }
-        let tol = inp.delta * (1.0 + 1e-9) + 1e-12;
-        let wp = &inp.waypoints[..inp.count];
-        let deviation = |q: &KinState| polyline_distance(inp.dofs, &inp.weights, wp, &q.position);
         let mut timer = PathTimer::new(&traj);
         let (mut worst, mut prev, mut st) = (0.0f64, None, timer.state(&traj));
         let mut want: Option<[f64; MAX_DOFS]> = None;
         let (mut next, mut here, mut guard) = (rng.random_range(1..(ticks / 3).max(2)), 0, 0);
         while !timer.is_finished() {
             st = timer.advance(&traj, DT);
-            check_limits(&inp, &st, &prev, &mut worst);
-            assert!(
-                deviation(&st) <= tol,
-                "seed {seed}: corridor {}",
-                deviation(&st)
-            );
+            check_limits(&inp, &st, &prev, &mut worst, seed);
             prev = Some(st);
             if timer.phase() == PathPhase::Held
                 && let Some(p) = want.take()
