@@ -4,7 +4,9 @@
 //! - [`space`]: the [`space::Space`] trait (limits, weighted metric, resolution, the one
 //!   counted validity function) and the canonical edge check.
 //! - [`rrt`]: [`rrt::plan`], the search (direct edge, RRT-Connect first solution, informed
-//!   RRT* improvement) with iteration/check budgets and a wall-clock cap.
+//!   RRT* improvement) with iteration/check budgets and a wall-clock cap; its informed
+//!   samples come from `informed` (the informed set clipped to the sampling box, by the
+//!   cheaper of two exact rejection samplers).
 //! - [`simplify`]: shortcutting and pruning.
 //! - [`world_space`]: the sim-bridge world model as a space (one arm or both, jaws, corridor
 //!   inflation), goals from joints, tool-tip IK and the handoff, and scenario planning.
@@ -26,6 +28,7 @@ pub mod daemon_task;
 pub mod error;
 pub mod handoff;
 pub mod handoff_pose;
+mod informed;
 pub mod kdtree;
 pub mod leg;
 pub mod options;

@@ -33,6 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use shm_types::TerminatedBy;
 
 use crate::error::PlannerError;
+use crate::informed::InformedSet;
 use crate::options::{Algorithm, CostPoint, Failure, PlanOutcome, PlannerOptions, Stats};
 use crate::simplify::simplify;
 use crate::space::{
@@ -198,7 +199,7 @@ fn outside_limits<S: Space + ?Sized>(space: &S, q: &[f64]) -> Option<(usize, f64
 }
 
 /// Volume of the unit ball in `d` dimensions.
-fn unit_ball_volume(d: usize) -> f64 {
+pub(crate) fn unit_ball_volume(d: usize) -> f64 {
     // V_0 = 1, V_1 = 2, V_d = 2π/d V_{d-2}.
     let mut v = [1.0, 2.0];
     for k in 2..=d {
@@ -233,6 +234,8 @@ struct Search<'a, S: Space + ?Sized> {
     trace: Vec<CostPoint>,
     /// Karaman–Frazzoli γ (already multiplied by the rewire factor).
     gamma: f64,
+    /// The informed sets' geometry (`None` when start and goal coincide).
+    informed_set: Option<InformedSet>,
 }
 
 impl<'a, S: Space + ?Sized> Search<'a, S> {
@@ -268,7 +271,9 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             * 2.0
             * (1.0 + 1.0 / d).powf(1.0 / d)
             * (measure / unit_ball_volume(dim)).powf(1.0 / d);
+        let informed_set = InformedSet::new(start, goal, &w, &slo, &shi);
         Search {
+            informed_set,
             space,
             chk: Checker::new(space, opts.budget.max_checks),
             opts,
@@ -642,59 +647,19 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
 
     /// Informed sample in the prolate hyperspheroid `|x-s| + |x-g| <= c_best`, within the
     /// sampling box (rejection); falls back to a uniform sample.
+    /// A uniform sample of the informed set of `c_best` within the sampling box
+    /// ([`InformedSet`]), or of the whole box when there is no focal axis or no sampler
+    /// found one.
     fn informed(&mut self, c_best: f64, out: &mut [f64]) {
-        let dim = out.len();
-        let c_min = self.d(&self.start, &self.goal);
-        if c_best.is_infinite() || c_min <= 0.0 {
+        let found = c_best.is_finite()
+            && self.informed_set.as_mut().is_some_and(|set| {
+                // The fixed joints stay at their one value; `sample` writes the free ones.
+                out.copy_from_slice(&self.slo);
+                set.sample(&mut self.rng, c_best, out)
+            });
+        if !found {
             self.uniform(out);
-            return;
         }
-        // In scaled coordinates y = W q the metric is Euclidean.
-        let ys: Vec<f64> = (0..dim).map(|i| self.start[i] * self.w[i]).collect();
-        let yg: Vec<f64> = (0..dim).map(|i| self.goal[i] * self.w[i]).collect();
-        let a1: Vec<f64> = (0..dim).map(|i| (yg[i] - ys[i]) / c_min).collect();
-        // Householder reflection H e1 = a1 (a reflection is fine: the ball is symmetric).
-        let mut v = a1.iter().map(|x| -x).collect::<Vec<f64>>();
-        v[0] += 1.0;
-        let vn2: f64 = v.iter().map(|x| x * x).sum();
-        let r1 = 0.5 * c_best;
-        let r2 = 0.5 * (c_best * c_best - c_min * c_min).max(0.0).sqrt();
-        let mut u = vec![0.0; dim];
-        for _ in 0..100 {
-            // Uniform in the unit ball: Gaussian direction, radius U^(1/d).
-            let mut n2 = 0.0;
-            for ui in u.iter_mut() {
-                let g: f64 = gaussian(&mut self.rng);
-                *ui = g;
-                n2 += g * g;
-            }
-            let rad: f64 = self.rng.random::<f64>().powf(1.0 / dim as f64) / n2.sqrt().max(1e-300);
-            for (k, ui) in u.iter_mut().enumerate() {
-                *ui *= rad * if k == 0 { r1 } else { r2 };
-            }
-            let dot: f64 = if vn2 > 1e-24 {
-                v.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>() / vn2
-            } else {
-                0.0
-            };
-            let mut inside = true;
-            for i in 0..dim {
-                let yi = 0.5 * (ys[i] + yg[i]) + u[i] - 2.0 * dot * v[i];
-                out[i] = yi / self.w[i];
-                if self.shi[i] <= self.slo[i] {
-                    // A fixed joint (a jaw whose start and goal agree): the sample's
-                    // projection onto it is still inside the ellipsoid, as start and goal
-                    // both lie on it.
-                    out[i] = self.slo[i];
-                } else if out[i] < self.slo[i] || out[i] > self.shi[i] {
-                    inside = false;
-                }
-            }
-            if inside {
-                return;
-            }
-        }
-        self.uniform(out);
     }
 
     /// The Karaman–Frazzoli radius for `n` nodes. With a solution of cost `c_best`, the
@@ -898,13 +863,6 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
             }
         }
     }
-}
-
-/// A standard normal sample (Box–Muller; deterministic given the generator).
-fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
 #[cfg(test)]
