@@ -7,6 +7,8 @@
 //! program timing (`controller::executor::Program`) on that `Path`, so the planner scores
 //! candidates with exactly the durations the controller will execute.
 
+use std::cell::RefCell;
+
 use controller::executor::{Program, Timing};
 use shm_types::{
     JOINTS_PER_ARM, MAX_STEPS, MAX_WAYPOINTS, Path, StepKind, Text, validate_path, zeroed,
@@ -222,15 +224,24 @@ impl TaskPlan {
 /// The execution time of `path` from `start`, as the controller's executor times it
 /// (moves through their waypoints within each step's allowed deviation, jaw moves and
 /// dwells).
+///
+/// A program holds a trajectory slot per possible step (5.8 MB), and the handoff times one
+/// program per candidate pose, so each thread keeps one program and refills it.
 pub fn execution_time(path: &Path, timing: &Timing, start: &Joints2) -> Result<f64, PlannerError> {
+    thread_local! {
+        static PROGRAM: RefCell<Option<Box<Program>>> = const { RefCell::new(None) };
+    }
     let vp = validate_path(path, None).map_err(|e| PlannerError::Timing {
         reason: e.to_string(),
     })?;
-    let prog =
-        Program::new(path, &vp, timing, start).map_err(|(step, e)| PlannerError::Timing {
-            reason: format!("step {step}: {e}"),
-        })?;
-    Ok(prog.duration)
+    PROGRAM.with_borrow_mut(|slot| {
+        let prog = slot.get_or_insert_with(|| Program::blank(path));
+        prog.fill(path, &vp, timing, start)
+            .map_err(|(step, e)| PlannerError::Timing {
+                reason: format!("step {step}: {e}"),
+            })?;
+        Ok(prog.duration)
+    })
 }
 
 /// The execution time of a plan (packed with placeholder ids). Each move is timed as the
