@@ -192,7 +192,7 @@ impl InformedSet {
 }
 
 /// A standard normal sample (Box–Muller; deterministic given the generator).
-pub(crate) fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = rng.random::<f64>().max(1e-300);
     let u2: f64 = rng.random();
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
@@ -221,9 +221,9 @@ mod tests {
             && (0..y.len()).all(|k| y[k] >= set.lo[k] - 1e-12 && y[k] <= set.hi[k] + 1e-12)
     }
 
-    /// Both samplers give points of (set ∩ box), with the same distribution: the mean of a
-    /// symmetric case lies at the centre, and the share of samples in one half of the box
-    /// matches across samplers.
+    /// Both samplers give points of (set ∩ box), with the same distribution: the share of
+    /// samples with joint 0 beyond the foci's midpoint matches across samplers to 0.03, for
+    /// a tight, a middling and a loose cost.
     #[test]
     fn both_samplers_stay_in_the_set_and_the_box_and_agree() {
         let start = [0.1, 0.2, 0.5, 0.3];
@@ -242,7 +242,8 @@ mod tests {
                     let mut q = start;
                     let r1 = 0.5 * c;
                     let r2 = 0.5 * (c * c - set.c_min * set.c_min).sqrt();
-                    // Recompute the clipped box as `sample` does.
+                    // `sample` sets the clipped bounding box for `c` (its own draw is not
+                    // used here).
                     assert!(set.sample(&mut rng, c, &mut q));
                     let found = if use_box {
                         set.sample_box(&mut rng, c)

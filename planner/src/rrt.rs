@@ -645,8 +645,6 @@ impl<'a, S: Space + ?Sized> Search<'a, S> {
         }
     }
 
-    /// Informed sample in the prolate hyperspheroid `|x-s| + |x-g| <= c_best`, within the
-    /// sampling box (rejection); falls back to a uniform sample.
     /// A uniform sample of the informed set of `c_best` within the sampling box
     /// ([`InformedSet`]), or of the whole box when there is no focal axis or no sampler
     /// found one.
