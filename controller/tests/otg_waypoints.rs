@@ -200,6 +200,44 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
+/// Writes the 24 test polylines, their limits, weights and δ, the duration of stopping at
+/// every waypoint per segment and ours as JSON lines, for the offline reference optimizer
+/// `controller/benches/corridor_optimum.py` (see its docstring). Prints only.
+#[test]
+#[ignore]
+fn export_test_polylines() {
+    let lim = joint_limits();
+    let list = |x: &[f64]| {
+        let v: Vec<String> = x.iter().map(|x| format!("{x:e}")).collect();
+        format!("[{}]", v.join(","))
+    };
+    for seed in 0..24 {
+        let inp = polyline(seed);
+        let traj = plan(&inp);
+        let wp: Vec<String> = (0..inp.count)
+            .map(|i| list(&inp.waypoints[i][..DOFS]))
+            .collect();
+        let stop: Vec<f64> = (0..inp.count - 1)
+            .map(|i| {
+                Line::new(DOFS, &inp.waypoints[i], &inp.waypoints[i + 1], &lim)
+                    .unwrap()
+                    .nominal_duration()
+            })
+            .collect();
+        println!(
+            "{{\"seed\":{seed},\"delta\":{DELTA:e},\"weights\":{},\"vmax\":{},\"amax\":{},\
+             \"jmax\":{},\"wp\":[{}],\"stop\":{},\"ours\":{:e}}}",
+            list(&WEIGHTS),
+            list(&VMAX),
+            list(&AMAX),
+            list(&JMAX),
+            wp.join(","),
+            list(&stop),
+            traj.duration()
+        );
+    }
+}
+
 #[test]
 fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
     let mut ratios = Vec::new();
