@@ -430,7 +430,7 @@ fn brake_and_resume_toggled_at_random_keep_the_limits_and_the_corridor() {
         let mut braking_from: Option<[f64; MAX_DOFS]> = None;
         let mut guard = 0usize;
         while !timer.is_finished() {
-            let wait = rng.random_range(1..300);
+            let wait = rng.random_range(1..800);
             for _ in 0..wait {
                 st = timer.advance(&traj, DT);
                 lc.push(&st);
@@ -472,6 +472,7 @@ fn brake_and_resume_toggled_at_random_keep_the_limits_and_the_corridor() {
         }
         assert!(lc.worst <= 1.0 + 1e-9, "seed {seed}: limits {}", lc.worst);
     }
+    eprintln!("{predicted_ok} uninterrupted brakes rested as predicted, {toggles} toggles");
     assert!(
         predicted_ok > 30 && toggles > 300,
         "{predicted_ok} of {toggles}"

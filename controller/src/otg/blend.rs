@@ -100,6 +100,113 @@ pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
     worst + speed * h * 0.5
 }
 
+/// A *ramp corner*: the incoming segment's last jerk ramp and the outgoing segment's first
+/// run at the same time.
+///
+/// # Behavior
+/// Over the window `τ ∈ [0, T]` the position is `c + X(τ)·e1 + Y(τ)·e2` (relative to the
+/// corner c). X is the incoming motion's final ramp: its acceleration rises linearly from
+/// `−a_in` to 0 and it comes to rest exactly on the corner; Y is the outgoing motion's
+/// first ramp: from rest on the corner, its acceleration rises linearly from 0 to `a_out`.
+/// With `λ = τ/T`: `X = −a_in·T²·(1 − λ)³/6` and `Y = a_out·T²·λ³/6`. So per joint:
+/// - acceleration `(1 − λ)·(−a_in·e1_k) + λ·(a_out·e2_k)`: a convex combination of the two
+///   segments' end accelerations, within amax whenever each is;
+/// - jerk `(a_in·e1_k + a_out·e2_k)/T`, constant: T is chosen to keep it within jmax;
+/// - velocity `(a_in·T/2)(1 − λ)²·e1_k + (a_out·T/2)·λ²·e2_k`, checked against vmax.
+///
+/// Where the corridor allows it this turns a sharp corner much faster than a blend at
+/// constant speed: the reversing joints keep their acceleration through the corner instead
+/// of ramping it to zero twice, which is the shape of the time-optimal corners the reference
+/// optimizer finds (docs/otg.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RampCorner {
+    /// Deceleration of the incoming segment when the window starts (> 0).
+    pub a_in: f64,
+    /// Acceleration of the outgoing segment when the window ends (> 0).
+    pub a_out: f64,
+    /// Window duration T (> 0).
+    pub t: f64,
+}
+
+impl RampCorner {
+    /// Distance before the corner, speed and signed acceleration along the incoming segment
+    /// where the window starts.
+    pub fn tail(&self) -> [f64; 3] {
+        [
+            self.a_in * self.t * self.t / 6.0,
+            0.5 * self.a_in * self.t,
+            -self.a_in,
+        ]
+    }
+
+    /// Distance after the corner, speed and acceleration along the outgoing segment where
+    /// the window ends.
+    pub fn head(&self) -> [f64; 3] {
+        [
+            self.a_out * self.t * self.t / 6.0,
+            0.5 * self.a_out * self.t,
+            self.a_out,
+        ]
+    }
+
+    /// The incoming motion over the window as a 1-D profile of the arc length from the
+    /// window's start: one segment of constant jerk ending at rest.
+    pub fn incoming(&self) -> Profile {
+        let [_, v, a] = self.tail();
+        let mut p = Profile::new(Pva { p: 0.0, v, a });
+        // One push into an empty profile cannot exhaust its capacity.
+        let _ = p.push(self.a_in / self.t, self.t);
+        p
+    }
+
+    /// The outgoing motion's start state (at rest) and its constant jerk.
+    pub fn outgoing_jerk(&self) -> f64 {
+        self.a_out / self.t
+    }
+
+    /// The corner's oblique coordinates `(X, Y)` at `λ = τ/T`.
+    fn at(&self, lambda: f64) -> (f64, f64) {
+        let k = self.t * self.t / 6.0;
+        let m = 1.0 - lambda;
+        (
+            -self.a_in * k * m * m * m,
+            self.a_out * k * lambda * lambda * lambda,
+        )
+    }
+
+    /// An upper bound of the weighted corridor deviation over the window: the planar
+    /// distance at [`DEVIATION_SAMPLES`] times plus the Lipschitz margin, with the weighted
+    /// speed bounded by `|X'|·|W e1| + |Y'|·|W e2|` at their largest (the window's ends).
+    pub fn deviation_bound(&self, g: &CornerGeometry) -> f64 {
+        let h = 1.0 / (DEVIATION_SAMPLES - 1) as f64;
+        let mut worst: f64 = 0.0;
+        for i in 0..DEVIATION_SAMPLES {
+            let (x, y) = self.at(i as f64 * h);
+            worst = worst.max(planar_distance(g, x, y));
+        }
+        let speed = 0.5 * self.t * (self.a_in * g.g11.sqrt() + self.a_out * g.g22.sqrt());
+        worst + speed * self.t * h * 0.5
+    }
+
+    /// The largest `|velocity_k|` over the window for a joint whose unit-direction
+    /// components are `e1k`, `e2k`: at an end or where the quadratic turns.
+    pub fn peak_velocity(&self, e1k: f64, e2k: f64) -> f64 {
+        let (u, w) = (
+            0.5 * self.a_in * self.t * e1k,
+            0.5 * self.a_out * self.t * e2k,
+        );
+        let v = |l: f64| (u * (1.0 - l) * (1.0 - l) + w * l * l).abs();
+        let mut out = v(0.0).max(v(1.0));
+        if u + w != 0.0 {
+            let l = u / (u + w);
+            if l > 0.0 && l < 1.0 {
+                out = out.max(v(l));
+            }
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

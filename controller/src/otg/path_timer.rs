@@ -216,7 +216,7 @@ impl PathTimer {
             self.s = t_stop;
             self.deferred = None;
             let p = traj.piece(i);
-            self.line = Some(line_stop(traj, i, p.profile.at(0.0)));
+            self.line = Some(line_stop(traj, i, p.profile.at(t_stop - p.t0)));
         }
         if let Some(lm) = self.line.as_mut() {
             if matches!(self.phase, PathPhase::Braking | PathPhase::Resuming) {
@@ -469,9 +469,9 @@ impl PathTimer {
         fits(traj, &lm).then_some(lm)
     }
 
-    /// A brake at σ = 1 where no 1-D stop fits (in a blend, or at the end of the line piece
-    /// before one): run on along the nominal trajectory to the start of the first line piece
-    /// ahead whose 1-D stop from there fits, and stop along it, when that rests sooner than
+    /// A brake at σ = 1 where no 1-D stop fits (in a corner piece, or on a line piece before
+    /// one): run on along the nominal trajectory to the first start or end of a line piece
+    /// ahead from which its 1-D stop fits, and stop along it, when that rests sooner than
     /// time-scaling under the whole path's limits would. (Limits fitted to the stretch are
     /// larger, but fitting them costs microseconds, and `rest_point` makes this choice every
     /// tick; in the brake sweep every deferred stop rested within 1 s.) Returns the path
@@ -479,7 +479,7 @@ impl PathTimer {
     fn deferred_stop(&self, traj: &WaypointTrajectory) -> Option<(f64, usize, f64)> {
         let scaled = transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur;
         let i = traj.locate(self.s);
-        for j in i + 1..traj.pieces() {
+        for j in i..traj.pieces() {
             let p = traj.piece(j);
             if p.t0 - self.s >= scaled {
                 break;
@@ -487,10 +487,17 @@ impl PathTimer {
             if p.stop[1] <= 0.0 {
                 continue;
             }
-            let lm = line_stop(traj, j, p.profile.at(0.0));
-            let took = p.t0 - self.s + lm.prof.duration();
-            if fits(traj, &lm) && took < scaled {
-                return Some((p.t0, j, took));
+            // The end of a line piece before a ramp corner is where its nominal motion
+            // already decelerates hard toward the waypoint: a stop from there always fits.
+            for ts in [p.t0, p.t0 + p.profile.duration()] {
+                if ts <= self.s {
+                    continue;
+                }
+                let lm = line_stop(traj, j, p.profile.at(ts - p.t0));
+                let took = ts - self.s + lm.prof.duration();
+                if fits(traj, &lm) && took < scaled {
+                    return Some((ts, j, took));
+                }
             }
         }
         None
@@ -582,9 +589,13 @@ impl PathTimer {
             on_line(lm.piece, r, out);
             return;
         }
-        if let Some((_, j)) = t.deferred {
+        if let Some((ts, j)) = t.deferred {
             let p = traj.piece(j);
-            on_line(j, line_stop(traj, j, p.profile.at(0.0)).prof.last().p, out);
+            on_line(
+                j,
+                line_stop(traj, j, p.profile.at(ts - p.t0)).prof.last().p,
+                out,
+            );
             return;
         }
         let s = match t.phase {
@@ -613,11 +624,14 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
     }
 }
 
-/// True when a 1-D stop ends on its line piece: a full piece (its nominal motion rests at
-/// the segment's end under the same limits), or one whose profile ends beyond the stop.
+/// True when a 1-D stop ends on its segment: on a full piece always (its nominal motion
+/// rests at the segment's end under the same limits), otherwise when it ends before the
+/// waypoint the piece heads for. A stop may run past the piece's end into the stretch the
+/// corner piece would have taken: it stays on the segment (zero deviation), and a resume
+/// from there is a restart through the corner's waypoint.
 fn fits(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
     let p = traj.piece(stop.piece);
-    p.full || stop.prof.last().p <= p.profile.last().p
+    p.full || stop.prof.last().p <= p.reach
 }
 
 /// True when a 1-D stop from a motion headed for the segment's far waypoint ends before it

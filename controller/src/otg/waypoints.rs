@@ -43,7 +43,7 @@
 //! for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
 
-use super::blend::{CornerGeometry, deviation_bound, fraction_profile};
+use super::blend::{CornerGeometry, RampCorner, deviation_bound, fraction_profile};
 use super::profile::{Profile, Pva};
 use super::sync::{Trajectory, calculate};
 use super::types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError};
@@ -61,9 +61,16 @@ const SHRINK: f64 = 0.97;
 const SHRINK_PASSES: usize = 400;
 /// Candidate corner speeds besides the shrunk one, as fractions of the largest the corner
 /// allows; the last is rest.
-const FRACTIONS: [f64; CANDIDATES - 1] = [1.0, 0.7, 0.4, 0.0];
-/// Number of candidate speeds per corner.
-const CANDIDATES: usize = 5;
+const FRACTIONS: [f64; BLENDS - 1] = [1.0, 0.7, 0.4, 0.0];
+/// Number of blend (and rest) candidates per corner.
+const BLENDS: usize = 5;
+/// Ramp-corner candidates: the fractions of each segment's scalar acceleration at which the
+/// window starts and ends.
+const RAMP_FRACTIONS: [f64; RAMPS] = [1.0, 0.75, 0.5, 0.3];
+/// Number of ramp-corner candidates per corner.
+const RAMPS: usize = 4;
+/// Number of candidates per corner.
+const CANDIDATES: usize = BLENDS + RAMPS;
 
 /// The weighted distance `sqrt(Σ (w_k Δq_k)²)` of `q` to the polyline through `waypoints`
 /// (every segment, ends included): the norm of the corridor. For checking an executed
@@ -138,8 +145,11 @@ impl Default for WaypointInput {
     }
 }
 
-/// One piece: `q(τ) = start + τ·lin + r(τ)·dir` for τ in [0, duration], where r is the
-/// piece's 1-D profile (arc length for a line, the integrated blend fraction for a blend).
+/// One piece: `q(τ) = start + τ·lin + r(τ)·dir + (jerk2·τ³/6)·dir2` for τ in
+/// [0, duration], where r is the piece's 1-D profile (arc length for a line, the integrated
+/// blend fraction for a blend, the incoming arc length for a ramp corner). Only a ramp
+/// corner has the second term (the outgoing motion, from rest on its corner), and then r
+/// has a single segment of constant jerk.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Piece {
     pub(crate) t0: f64,
@@ -147,6 +157,10 @@ pub(crate) struct Piece {
     lin: Joints,
     pub(crate) dir: Joints,
     pub(crate) profile: Profile,
+    /// A ramp corner's outgoing direction (zero otherwise).
+    dir2: Joints,
+    /// A ramp corner's outgoing jerk.
+    jerk2: f64,
     /// A line piece from rest to rest, planned at the full limits `scalar` (no braking
     /// reserve): the path timer brakes it as a 1-D stop along its segment.
     pub(crate) full: bool,
@@ -169,6 +183,8 @@ impl Default for Piece {
             lin: [0.0; MAX_DOFS],
             dir: [0.0; MAX_DOFS],
             profile: Profile::default(),
+            dir2: [0.0; MAX_DOFS],
+            jerk2: 0.0,
             full: false,
             scalar: [0.0; 3],
             stop: [0.0; 3],
@@ -293,6 +309,29 @@ impl Corner {
     }
 }
 
+/// What the trajectory does at a corner.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum Turn {
+    /// Rest exactly on the waypoint.
+    #[default]
+    Stop,
+    /// A blend at this corner speed (> 0).
+    Blend(f64),
+    /// A ramp corner.
+    Ramp(RampCorner),
+}
+
+impl Turn {
+    /// A blend at speed `v`, or a stop when `v` is zero.
+    fn blend(v: f64) -> Turn {
+        if v > 0.0 { Turn::Blend(v) } else { Turn::Stop }
+    }
+}
+
+/// Rest on the waypoint: a line piece's end state after a stop (distance from the corner,
+/// speed, acceleration along the segment).
+const REST: [f64; 3] = [0.0; 3];
+
 /// The chain of segments and corners whose speeds are chosen together.
 struct ChainInput<'a> {
     nseg: usize,
@@ -321,10 +360,39 @@ impl ChainInput<'_> {
         (ha, hb)
     }
 
+    /// Where the incoming segment's line piece ends before corner `c` turning as `turn`:
+    /// distance before the corner, speed and acceleration along the segment.
+    fn tail(&self, c: usize, turn: &Turn) -> [f64; 3] {
+        match turn {
+            Turn::Stop => REST,
+            Turn::Blend(v) => [self.corner[c].half_length(*v), *v, 0.0],
+            Turn::Ramp(r) => r.tail(),
+        }
+    }
+
+    /// Where the outgoing segment's line piece starts after corner `c`: distance after the
+    /// corner, speed and acceleration along the segment.
+    fn head(&self, c: usize, turn: &Turn) -> [f64; 3] {
+        match turn {
+            Turn::Stop => REST,
+            Turn::Blend(v) => [self.corner[c].half_length(*v), *v, 0.0],
+            Turn::Ramp(r) => r.head(),
+        }
+    }
+
+    /// Duration of the corner piece.
+    fn window(&self, c: usize, turn: &Turn) -> f64 {
+        match turn {
+            Turn::Stop => 0.0,
+            Turn::Blend(v) => self.corner[c].blend_time(*v),
+            Turn::Ramp(r) => r.t,
+        }
+    }
+
     /// The scalar limits of segment `i`'s line piece: the full limits from rest to rest (it is
     /// braked along its segment, which needs no reserve), else with the reserve.
-    fn limits(&self, i: usize, va: f64, vb: f64) -> [f64; 3] {
-        if va == 0.0 && vb == 0.0 {
+    fn limits(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> [f64; 3] {
+        if *from == REST && *to == REST {
             self.slim_full[i]
         } else {
             self.slim[i]
@@ -335,39 +403,55 @@ impl ChainInput<'_> {
     /// `va` to `vb`, whose shortest distance is `(va + vb)/2 · T_transfer`.
     fn long_enough(&self, i: usize, va: f64, vb: f64) -> bool {
         let (ha, hb) = self.half_lengths(i, va, vb);
-        let [_, amax, jmax] = self.limits(i, va, vb);
-        let need = min_distance(va, vb, amax, jmax) * (1.0 + 1e-9) + ha + hb;
+        let (from, to) = ([ha, va, 0.0], [hb, vb, 0.0]);
+        self.room(i, &from, &to)
+    }
+
+    /// The same for line-piece ends `from` and `to` at zero acceleration; with an
+    /// acceleration at either end, only whether any length is left.
+    fn room(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> bool {
+        if from[2] != 0.0 || to[2] != 0.0 {
+            return from[0] + to[0] < self.len[i];
+        }
+        let [_, amax, jmax] = self.limits(i, from, to);
+        let need = min_distance(from[1], to[1], amax, jmax) * (1.0 + 1e-9) + from[0] + to[0];
         need <= self.len[i] * (1.0 - 1e-12)
     }
 
-    /// The line piece of segment `i` from speed `va` to `vb`, or `None` when the segment is
-    /// too short for a monotone speed change between its blends (it would leave the
-    /// segment).
+    /// The line piece of segment `i` from the end state `from` of the corner before it (its
+    /// distance after that corner, speed, acceleration) to the state `to` before the next,
+    /// or `None` when the segment has no room for it (it would leave the segment).
     fn line(
         &self,
         i: usize,
-        va: f64,
-        vb: f64,
+        from: &[f64; 3],
+        to: &[f64; 3],
         one: &mut Trajectory,
     ) -> Result<Option<Profile>, OtgError> {
-        if !self.long_enough(i, va, vb) {
+        if !self.room(i, from, to) {
             return Ok(None);
         }
-        let (ha, hb) = self.half_lengths(i, va, vb);
         let len = self.len[i];
-        let rem = len - ha - hb;
-        let [vmax, amax, jmax] = self.limits(i, va, vb);
+        let rem = len - from[0] - to[0];
+        let [vmax, amax, jmax] = self.limits(i, from, to);
         let mut inp = Input {
             dofs: 1,
             ..Input::default()
         };
-        inp.current.velocity[0] = va;
+        inp.current.velocity[0] = from[1];
+        inp.current.acceleration[0] = from[2];
         inp.target.position[0] = rem;
-        inp.target.velocity[0] = vb;
+        inp.target.velocity[0] = to[1];
+        inp.target.acceleration[0] = to[2];
         inp.limits.max_velocity[0] = vmax;
         inp.limits.max_acceleration[0] = amax;
         inp.limits.max_jerk[0] = jmax;
-        calculate(&inp, one)?;
+        match calculate(&inp, one) {
+            Ok(()) => {}
+            // A ramp corner's end state may not be reachable at all: no such line piece.
+            Err(_) if from[2] != 0.0 || to[2] != 0.0 => return Ok(None),
+            Err(e) => return Err(e),
+        }
         let prof = *one.profile(0);
         let (lo, hi) = prof.position_range();
         let tol = 1e-9 * len.max(1e-3);
@@ -375,20 +459,26 @@ impl ChainInput<'_> {
     }
 
     /// Duration of segment `i`'s line piece, infinite when infeasible.
-    fn line_time(&self, i: usize, va: f64, vb: f64, one: &mut Trajectory) -> Result<f64, OtgError> {
+    fn line_time(
+        &self,
+        i: usize,
+        from: &[f64; 3],
+        to: &[f64; 3],
+        one: &mut Trajectory,
+    ) -> Result<f64, OtgError> {
         Ok(self
-            .line(i, va, vb, one)?
+            .line(i, from, to, one)?
             .map_or(f64::INFINITY, |p| p.duration()))
     }
 
-    /// Sets `speed` to the candidates `cand` (per corner; 0 is rest, duplicates are skipped)
-    /// with the shortest total duration (line pieces plus
-    /// blends): dynamic programming over the corners, one state per candidate. Rest at
-    /// every corner is always feasible, so a choice always exists.
+    /// Sets `turn` to the candidates `cand` (per corner; duplicates are skipped) with the
+    /// shortest total duration (line pieces plus corner pieces): dynamic programming over
+    /// the corners, one state per candidate. Rest at every corner is always feasible, so a
+    /// choice always exists.
     fn choose(
         &self,
-        cand: &[[f64; CANDIDATES]; MAX_WAYPOINTS],
-        speed: &mut [f64; MAX_WAYPOINTS],
+        cand: &[[Turn; CANDIDATES]; MAX_WAYPOINTS],
+        turn: &mut [Turn; MAX_WAYPOINTS],
         one: &mut Trajectory,
     ) -> Result<(), OtgError> {
         let corners = self.nseg.saturating_sub(1);
@@ -399,13 +489,14 @@ impl ChainInput<'_> {
         let mut from = [[0u8; CANDIDATES]; MAX_WAYPOINTS];
         for c in 0..corners {
             for m in 0..CANDIDATES {
-                let v = cand[c][m];
-                if cand[c][..m].contains(&v) {
+                let v = &cand[c][m];
+                if cand[c][..m].contains(v) {
                     continue;
                 }
-                let blend = self.corner[c].blend_time(v);
+                let tail = self.tail(c, v);
+                let window = self.window(c, v);
                 if c == 0 {
-                    best[0][m] = self.line_time(0, 0.0, v, one)? + blend;
+                    best[0][m] = self.line_time(0, &REST, &tail, one)? + window;
                     continue;
                 }
                 for p in 0..CANDIDATES {
@@ -413,7 +504,8 @@ impl ChainInput<'_> {
                     if !prev.is_finite() {
                         continue;
                     }
-                    let total = prev + self.line_time(c, cand[c - 1][p], v, one)? + blend;
+                    let head = self.head(c - 1, &cand[c - 1][p]);
+                    let total = prev + self.line_time(c, &head, &tail, one)? + window;
                     if total < best[c][m] {
                         best[c][m] = total;
                         from[c][m] = p as u8;
@@ -422,17 +514,19 @@ impl ChainInput<'_> {
             }
         }
         let last = corners - 1;
-        let (mut pick, mut total) = (CANDIDATES - 1, f64::INFINITY);
+        // Rest at every corner (candidate BLENDS − 1) is feasible, so `pick` is always set.
+        let (mut pick, mut total) = (BLENDS - 1, f64::INFINITY);
         for m in 0..CANDIDATES {
             if best[last][m].is_finite() {
-                let t = best[last][m] + self.line_time(self.nseg - 1, cand[last][m], 0.0, one)?;
+                let head = self.head(last, &cand[last][m]);
+                let t = best[last][m] + self.line_time(self.nseg - 1, &head, &REST, one)?;
                 if t < total {
                     (pick, total) = (m, t);
                 }
             }
         }
         for c in (0..corners).rev() {
-            speed[c] = cand[c][pick];
+            turn[c] = cand[c][pick];
             pick = from[c][pick] as usize;
         }
         Ok(())
@@ -523,6 +617,69 @@ fn direction(dofs: usize, a: &Joints, b: &Joints) -> (Joints, f64) {
         }
     }
     (e, len)
+}
+
+/// The ramp corner at corner `c` (between segments `c` and `c + 1`) whose window starts at
+/// the fraction `f` of the incoming segment's scalar acceleration and ends at `f` of the
+/// outgoing one's (both with the braking reserve), or `None` when it breaks a limit, leaves
+/// the corridor or takes more than half of either segment.
+///
+/// The window lasts as long as the joint with the largest jerk demand
+/// `|a_in·e1_k + a_out·e2_k|` needs at the reserve's jerk limit, and at least as long as each
+/// ramp alone needs at its segment's scalar jerk limit (near an exact reversal the two
+/// cancel).
+fn ramp_corner(
+    input: &WaypointInput,
+    dir: &[Joints; MAX_WAYPOINTS],
+    slim: &[[f64; 3]; MAX_WAYPOINTS],
+    geom: &CornerGeometry,
+    c: usize,
+    f: f64,
+) -> Option<RampCorner> {
+    let alpha = 1.0 - input.brake_reserve;
+    let (e1, e2) = (&dir[c], &dir[c + 1]);
+    let (a_in, a_out) = (f * slim[c][1], f * slim[c + 1][1]);
+    let mut t = (a_in / slim[c][2]).max(a_out / slim[c + 1][2]);
+    for k in 0..input.dofs {
+        t = t.max((a_in * e1[k] + a_out * e2[k]).abs() / (alpha * input.limits.max_jerk[k]));
+    }
+    let r = RampCorner { a_in, a_out, t };
+    // A line piece can only end (start) in the window's state if the speed it had before
+    // (will have after) the ramp stays within its limit: v + a²/(2j) ≤ vmax.
+    let reachable = |end: [f64; 3], l: &[f64; 3]| end[1] + end[2] * end[2] / (2.0 * l[2]) <= l[0];
+    let fits = t.is_finite()
+        && t > 0.0
+        && reachable(r.tail(), &slim[c])
+        && reachable(r.head(), &slim[c + 1])
+        && r.tail()[0] <= 0.5 * geom.len_in
+        && r.head()[0] <= 0.5 * geom.len_out
+        && (0..input.dofs).all(|k| r.peak_velocity(e1[k], e2[k]) <= input.limits.max_velocity[k]);
+    (fits && r.deviation_bound(geom) <= input.delta).then_some(r)
+}
+
+/// Adds to `out` the per-joint peaks of |v|, |a|, |j| of ramp-corner piece `p` over its times
+/// `[ta, tb]`. Its primary profile is one segment of constant jerk and its second motion
+/// starts at rest, so per joint the velocity is a quadratic in τ (largest at an end or
+/// where it turns), the acceleration is linear and the jerk constant.
+fn ramp_peaks(p: &Piece, dofs: usize, ta: f64, tb: f64, out: &mut [Joints; 3]) {
+    let s = p.profile.first();
+    let j1 = p.profile.jerk_at(0.0);
+    for k in 0..dofs {
+        let (d, d2) = (p.dir[k], p.dir2[k]);
+        let jerk = j1 * d + p.jerk2 * d2;
+        let vel = |t: f64| p.lin[k] + (s.v + s.a * t) * d + 0.5 * t * t * jerk;
+        let acc = |t: f64| s.a * d + t * jerk;
+        let mut v = vel(ta).abs().max(vel(tb).abs());
+        if jerk != 0.0 {
+            let t = -s.a * d / jerk;
+            if t > ta && t < tb {
+                v = v.max(vel(t).abs());
+            }
+        }
+        out[0][k] = out[0][k].max(v);
+        out[1][k] = out[1][k].max(acc(ta).abs()).max(acc(tb).abs());
+        out[2][k] = out[2][k].max(jerk.abs());
+    }
 }
 
 /// Largest |v|, |a|, |j| of a 1-D profile over its duration.
@@ -694,38 +851,51 @@ impl WaypointTrajectory {
                 break;
             }
         }
-        // Choose every corner's speed among candidates (fractions of its largest speed, and
-        // rest) to minimize the total duration: a shortest path over the chain of corners.
-        let mut cand = [[0.0; CANDIDATES]; MAX_WAYPOINTS];
+        // Choose every corner's turn among candidates (blends at fractions of its largest
+        // speed, rest, ramp corners) to minimize the total duration: a shortest path over the
+        // chain of corners.
+        let mut cand = [[Turn::Stop; CANDIDATES]; MAX_WAYPOINTS];
         for c in 0..out.corners {
-            cand[c][0] = speed[c];
+            cand[c][0] = Turn::blend(speed[c]);
             for (m, f) in FRACTIONS.iter().enumerate() {
                 let v = f * vmax_corner[c];
-                cand[c][m + 1] = if v > 0.0 && corner[c].deviation(v) <= input.delta {
-                    v
-                } else {
-                    0.0
-                };
+                if v > 0.0 && corner[c].deviation(v) <= input.delta {
+                    cand[c][m + 1] = Turn::Blend(v);
+                }
+            }
+            for (m, f) in RAMP_FRACTIONS.iter().enumerate() {
+                let r = ramp_corner(input, &dir, &slim, &corner[c].geom, c, *f);
+                cand[c][BLENDS + m] = r.map_or(Turn::Stop, Turn::Ramp);
             }
         }
-        chain.choose(&cand, &mut speed, &mut one)?;
+        let mut turn = [Turn::Stop; MAX_WAYPOINTS];
+        chain.choose(&cand, &mut turn, &mut one)?;
         // Build the pieces.
         let mut t = 0.0;
         for i in 0..nseg {
-            let va = if i > 0 { speed[i - 1] } else { 0.0 };
-            let vb = if i + 1 < nseg { speed[i] } else { 0.0 };
-            let (ha, hb) = chain.half_lengths(i, va, vb);
+            let from = if i > 0 {
+                chain.head(i - 1, &turn[i - 1])
+            } else {
+                REST
+            };
+            let to = if i + 1 < nseg {
+                chain.tail(i, &turn[i])
+            } else {
+                REST
+            };
             let e = dir[i];
             let mut start = input.waypoints[pts[i]];
             for k in 0..dofs {
-                start[k] += ha * e[k];
+                start[k] += from[0] * e[k];
             }
-            // The chosen speeds were feasible when they were chosen: the same calculation.
-            let prof = chain.line(i, va, vb, &mut one)?.ok_or(OtgError::Internal {
-                joint: i,
-                what: "line piece leaves its segment",
-            })?;
-            let full = va == 0.0 && vb == 0.0;
+            // The chosen turns were feasible when they were chosen: the same calculation.
+            let prof = chain
+                .line(i, &from, &to, &mut one)?
+                .ok_or(OtgError::Internal {
+                    joint: i,
+                    what: "line piece leaves its segment",
+                })?;
+            let full = from == REST && to == REST;
             let pk = profile_peaks(&prof);
             for k in 0..dofs {
                 for m in 0..3 {
@@ -739,61 +909,88 @@ impl WaypointTrajectory {
             out.push(Piece {
                 t0: t,
                 start,
-                lin: [0.0; MAX_DOFS],
                 dir: e,
                 profile: prof,
                 full,
-                scalar: chain.limits(i, va, vb),
+                scalar: chain.limits(i, &from, &to),
                 stop: slim_full[i],
-                back: ha,
-                reach: len[i] - ha,
+                back: from[0],
+                reach: len[i] - from[0],
+                ..Piece::default()
             })?;
             t += prof.duration();
-            if vb == 0.0 && out.nrests < MAX_WAYPOINTS {
+            if to == REST && out.nrests < MAX_WAYPOINTS {
                 out.rests[out.nrests] = t;
                 out.nrests += 1;
             }
-            if i + 1 < nseg {
-                let v = speed[i];
-                if v > 0.0 && corner[i].a0.is_finite() {
+            if i + 1 >= nseg {
+                continue;
+            }
+            let corner_at = input.waypoints[pts[i + 1]];
+            out.corner_speeds[i] = to[1];
+            let piece = match turn[i] {
+                Turn::Blend(v) if corner[i].a0.is_finite() => {
                     let phi = corner[i].phi(v);
-                    let mut bstart = input.waypoints[pts[i + 1]];
+                    let mut bstart = corner_at;
                     let mut lin = [0.0; MAX_DOFS];
                     let mut d = [0.0; MAX_DOFS];
                     let pp = profile_peaks(&phi);
                     for k in 0..dofs {
-                        bstart[k] -= hb * e[k];
+                        bstart[k] -= to[0] * e[k];
                         lin[k] = v * e[k];
                         d[k] = v * (dir[i + 1][k] - e[k]);
                         let vk = lin[k].abs().max((lin[k] + d[k]).abs());
-                        let x = [vk, pp[1] * d[k].abs(), pp[2] * d[k].abs()];
-                        for m in 0..3 {
-                            out.peak[m][k] = out.peak[m][k].max(x[m]);
-                            out.scaled_peak[m][k] = out.scaled_peak[m][k].max(x[m]);
-                        }
+                        out.add_peaks(k, [vk, pp[1] * d[k].abs(), pp[2] * d[k].abs()]);
                     }
                     out.max_deviation = out.max_deviation.max(corner[i].deviation(v));
-                    out.push(Piece {
+                    Piece {
                         t0: t,
                         start: bstart,
                         lin,
                         dir: d,
                         profile: phi,
-                        full: false,
-                        scalar: [0.0; 3],
-                        stop: [0.0; 3],
-                        back: 0.0,
-                        reach: 0.0,
-                    })?;
-                    t += phi.duration();
-                } else {
-                    out.stops += 1;
+                        ..Piece::default()
+                    }
                 }
-                out.corner_speeds[i] = v;
-            }
+                Turn::Ramp(r) => {
+                    let e2 = dir[i + 1];
+                    let mut rstart = corner_at;
+                    for k in 0..dofs {
+                        rstart[k] -= to[0] * e[k];
+                        let acc = (r.a_in * e[k]).abs().max((r.a_out * e2[k]).abs());
+                        let jerk = (r.a_in * e[k] + r.a_out * e2[k]).abs() / r.t;
+                        out.add_peaks(k, [r.peak_velocity(e[k], e2[k]), acc, jerk]);
+                    }
+                    out.max_deviation = out.max_deviation.max(r.deviation_bound(&corner[i].geom));
+                    Piece {
+                        t0: t,
+                        start: rstart,
+                        dir: e,
+                        profile: r.incoming(),
+                        dir2: e2,
+                        jerk2: r.outgoing_jerk(),
+                        ..Piece::default()
+                    }
+                }
+                // A stop, or a pass-through without a turn (no corner piece).
+                _ => {
+                    out.stops += 1;
+                    continue;
+                }
+            };
+            t += piece.profile.duration();
+            out.push(piece)?;
         }
         out.duration = t;
         Ok(())
+    }
+
+    /// Raises joint `k`'s peaks of |v|, |a|, |j| (whole path and time-scaled pieces) to `x`.
+    fn add_peaks(&mut self, k: usize, x: [f64; 3]) {
+        for m in 0..3 {
+            self.peak[m][k] = self.peak[m][k].max(x[m]);
+            self.scaled_peak[m][k] = self.scaled_peak[m][k].max(x[m]);
+        }
     }
 
     fn push(&mut self, p: Piece) -> Result<(), OtgError> {
@@ -841,9 +1038,12 @@ impl WaypointTrajectory {
                 break;
             }
             let dur = p.profile.duration();
-            let [vlo, vhi, a, j] = p
-                .profile
-                .range((t0 - p.t0).clamp(0.0, dur), (t1 - p.t0).clamp(0.0, dur));
+            let (ta, tb) = ((t0 - p.t0).clamp(0.0, dur), (t1 - p.t0).clamp(0.0, dur));
+            if p.jerk2 != 0.0 {
+                ramp_peaks(p, self.dofs, ta, tb, &mut out);
+                continue;
+            }
+            let [vlo, vhi, a, j] = p.profile.range(ta, tb);
             for k in 0..self.dofs {
                 // The velocity lin + r'·dir is linear in r': its extremes are at r's.
                 let v = (p.lin[k] + vlo * p.dir[k])
@@ -945,11 +1145,13 @@ impl WaypointTrajectory {
         }
         let p = &self.pieces[self.locate(t)];
         let tau = (t - p.t0).max(0.0);
-        let r: Pva = p.profile.at(tau.min(p.profile.duration()));
+        let within = tau.min(p.profile.duration());
+        let r: Pva = p.profile.at(within);
+        let r2 = Pva::default().advance(p.jerk2, within);
         for k in 0..dofs {
-            out.position[k] = p.start[k] + tau * p.lin[k] + r.p * p.dir[k];
-            out.velocity[k] = p.lin[k] + r.v * p.dir[k];
-            out.acceleration[k] = r.a * p.dir[k];
+            out.position[k] = p.start[k] + tau * p.lin[k] + r.p * p.dir[k] + r2.p * p.dir2[k];
+            out.velocity[k] = p.lin[k] + r.v * p.dir[k] + r2.v * p.dir2[k];
+            out.acceleration[k] = r.a * p.dir[k] + r2.a * p.dir2[k];
         }
     }
 }
