@@ -15,8 +15,9 @@ global). Per polyline it solves a direct transcription with IPOPT:
   length within the segment), a subset of its capsule, at every knot and interval midpoint;
   consecutive phases share their boundary state, so the switch from segment i to i + 1
   happens where both cylinders hold;
-- |j| ≤ jmax per interval, |a| ≤ amax at the knots (a is linear between them), |v| ≤ vmax at
-  the knots and midpoints; rest at the first and the last waypoint.
+- |j| ≤ jmax per interval, |a| ≤ amax at the knots (a is linear between them), |v| ≤
+  (1 − 5e-4)·vmax at the knots and midpoints (v is quadratic in between: the margin covers
+  its peak); rest at the first and the last waypoint.
 
 The solution is then **verified independently**: sampled `--verify` times per interval
 against the whole polyline (the capsules) and the limits. The deviation it reports adds the
@@ -68,6 +69,7 @@ def solve(rec, intervals, margin, samples, delta=None):
         opti.subject_to(X[:, knots] == x1)
     opti.subject_to(T >= 1e-3)
     r = delta * margin
+    vcap = vmax * (1.0 - 5e-4)
     for i in range(n):
         h = T[i] / m
         a0 = w * wp[i]
@@ -88,11 +90,11 @@ def solve(rec, intervals, margin, samples, delta=None):
             opti.subject_to(V[:, g + 1] == v + a * h + j * h**2 / 2)
             opti.subject_to(A[:, g + 1] == a + j * h)
             opti.subject_to(opti.bounded(-jmax, j, jmax))
-            opti.subject_to(opti.bounded(-vmax, v + a * h / 2 + j * h**2 / 8, vmax))
+            opti.subject_to(opti.bounded(-vcap, v + a * h / 2 + j * h**2 / 8, vcap))
             in_cylinder(p)
             in_cylinder(p + v * h / 2 + a * h**2 / 8 + j * h**3 / 48)
         in_cylinder(P[:, (i + 1) * m])
-    for X, lim in ((V, vmax), (A, amax)):
+    for X, lim in ((V, vcap), (A, amax)):
         box = np.tile(lim[:, None], (1, knots + 1))
         opti.subject_to(opti.bounded(-box, X, box))
     opti.minimize(ca.sum1(T))

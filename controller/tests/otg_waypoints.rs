@@ -3,9 +3,9 @@
 //! generator's own bookkeeping:
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
 //!   segment). The issue's target is ≤ 0.8×; with the world's δ = 0.002 it is NOT met (see
-//!   docs/otg.md): the assertion below is the measured regression bound (median ≤ 1.0,
-//!   max ≤ 1.1), and the figures are printed. Every plan is at most as long as stopping at
-//!   every waypoint under its own (reserve-scaled) limits;
+//!   docs/otg.md): the assertion below is the measured regression bound (median ≤ 0.87,
+//!   max ≤ 0.92; measured 0.843 and 0.887), and the figures are printed. Every plan is at
+//!   most as long as stopping at every waypoint under its own (reserve-scaled) limits;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
 //! - final state exact; brake at random times stays in the corridor and the limits, rests
@@ -301,9 +301,10 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         "duration ratio to stop-at-every-waypoint: median {med:.3}, max {max:.3}; \
          max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners"
     );
-    // Regression bound of the measured figures (median 0.985, max 1.085 with the default
-    // 20 % brake reserve); the issue's 0.8 target is not met at this δ (docs/otg.md).
-    assert!(med <= 1.0 && max <= 1.1, "ratio median {med}, max {max}");
+    // Regression bound of the measured figures (median 0.843, max 0.887 with ramp corners;
+    // 0.922 and 1.000 with blends and stops only); the issue's 0.8 target is not met at this
+    // δ (docs/otg.md).
+    assert!(med <= 0.87 && max <= 0.92, "ratio median {med}, max {max}");
 }
 
 /// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,
@@ -430,6 +431,8 @@ fn brake_and_resume_toggled_at_random_keep_the_limits_and_the_corridor() {
         let mut braking_from: Option<[f64; MAX_DOFS]> = None;
         let mut guard = 0usize;
         while !timer.is_finished() {
+            // Up to 0.8 s: long enough for most brakes from a running motion (p50 0.39 s)
+            // to rest before the next toggle, so that their rest points are checked.
             let wait = rng.random_range(1..800);
             for _ in 0..wait {
                 st = timer.advance(&traj, DT);

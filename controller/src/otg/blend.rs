@@ -1,6 +1,7 @@
-//! Corner blends of a waypoint path: a jerk-limited transfer of the joint velocity vector
-//! from `v·e1` (along the incoming segment) to `v·e2` (along the outgoing one), and the
-//! corridor deviation it causes.
+//! Corner pieces of a waypoint path and the corridor deviation they cause: blends, a
+//! jerk-limited transfer of the joint velocity vector from `v·e1` (along the incoming
+//! segment) to `v·e2` (along the outgoing one), and ramp corners ([`RampCorner`]), where
+//! the incoming segment's last jerk ramp and the outgoing one's first run at the same time.
 //!
 //! # Behavior
 //! The joint velocity during a blend of duration `T` is `u(τ) = v·e1 + φ(τ)·v·(e2 − e1)`,

@@ -9,13 +9,16 @@
 //! quickest stop there is, with zero corridor deviation. It is taken on every full line piece
 //! (from rest to rest, planned at the full limits: the nominal piece itself rests at the
 //! segment's end under the same limits, so the stop always fits) and, at σ = 1, on a line
-//! piece that runs into a blend when the stop ends on the piece. Resume on a full piece
-//! re-times the rest of the segment from rest (one one-joint calculation) and rejoins the
-//! nominal trajectory at the segment's end, where both are at rest; on another line piece it
-//! hands over to time-scaling where the nominal trajectory passes the rest point.
+//! piece that runs into a corner piece when the stop ends on the segment before the
+//! waypoint (possibly past the piece's end). In a corner piece, or where that stop does not
+//! fit, the brake runs on at σ = 1 to the start or end of a line piece ahead from which one
+//! fits. Resume on a full piece re-times the rest of the segment from rest (one one-joint
+//! calculation) and rejoins the nominal trajectory at the segment's end, where both are at
+//! rest; on another line piece it rejoins the nominal trajectory at the piece's end in its
+//! moving state, or restarts through the corner's waypoint (docs/otg.md).
 //!
-//! **Time-scaling** everywhere else (blends and the ends of the line pieces next to them,
-//! planned with the braking reserve). The timer plays the nominal trajectory `q(s)` at path
+//! **Time-scaling** as the last resort (corner pieces and the line pieces next to them are
+//! planned with the braking reserve for it). The timer plays the nominal trajectory `q(s)` at path
 //! time `s(t)` with the time-scale `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ
 //! to 0 with the time-optimal jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming
 //! brings it back to 1 the same way. The joint state is
@@ -109,8 +112,8 @@ pub struct PathTimer {
     /// A brake asked for during a 1-D restart whose stop would not end on its piece,
     /// started once the restart has rejoined the nominal trajectory.
     brake_pending: bool,
-    /// A brake that runs on at σ = 1 to the start of line piece `.1` at path time `.0`,
-    /// then stops along it.
+    /// A brake that runs on at σ = 1 to path time `.0` (the start or the end of line piece
+    /// `.1`), then stops along that piece's segment.
     deferred: Option<(f64, usize)>,
     /// The part of the last `advance`'s dt past the end of the path.
     over: f64,
@@ -454,8 +457,8 @@ impl PathTimer {
     }
 
     /// The 1-D stop along the segment that a brake at σ = 1 takes on a line piece: always
-    /// on a full line piece, and on one that runs into a blend when the stop ends on the
-    /// piece (at the full limits it is quicker than any time-scaling).
+    /// on a full line piece, and on one that runs into a corner piece when the stop ends
+    /// before the waypoint (at the full limits it is quicker than any time-scaling).
     fn line_stop_here(&self, traj: &WaypointTrajectory) -> Option<LineMotion> {
         if self.phase != PathPhase::Running || self.s >= self.duration {
             return None;

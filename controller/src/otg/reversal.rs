@@ -70,9 +70,9 @@ use super::step1::{pos_tol, touch_tol};
 pub enum Pattern {
     /// (+J, −J, +J, −J) with the reversal acceleration a2.
     Reversal,
-    /// (+J, [amax], −J, coast at c, +J): the last arc turns back.
+    /// (+J, \[amax\], −J, coast at c, +J): the last arc turns back.
     CoastBack,
-    /// (+J, [amax], −J, coast at c, −J): the last arc goes on.
+    /// (+J, \[amax\], −J, coast at c, −J): the last arc goes on.
     CoastOn,
     /// What remains of [`Pattern::CoastBack`] once its peak has passed: (−J, coast at c, +J)
     /// from a0 itself, c fixed by the duration and velocity conditions (a profile tail).

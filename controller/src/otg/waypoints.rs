@@ -3,44 +3,56 @@
 //! corridor δ of the polyline.
 //!
 //! # Behavior
-//! The trajectory alternates two kinds of pieces (see docs/otg.md, "Waypoint sequences"):
+//! The trajectory alternates line pieces and corner pieces (see docs/otg.md, "Waypoint
+//! sequences"):
 //! - a **line piece** on each segment: a 1-D time-optimal jerk-limited profile of the
-//!   arc length along the segment (computed with [`calculate`] on one joint) from the entry
-//!   speed to the exit speed, both with zero acceleration. It never leaves the segment.
-//! - a **blend** at each interior waypoint whose corner speed `v` is positive: the joint
-//!   velocity goes from `v·e_in` to `v·e_out` with a jerk-limited blend fraction
-//!   ([`super::blend`]). Only blends deviate from the polyline.
+//!   arc length along the segment (computed with [`calculate`] on one joint) from the state
+//!   the corner before it leaves to the state the corner after it needs. It never leaves the
+//!   segment.
+//! - at each interior waypoint one of three **turns**:
+//!   - a *stop*, exactly on the waypoint (no corner piece);
+//!   - a *blend* at corner speed `v`: the joint velocity goes from `v·e_in` to `v·e_out` with
+//!     a jerk-limited blend fraction ([`super::blend`]), between line pieces that end and
+//!     start at speed `v` with zero acceleration;
+//!   - a *ramp corner* ([`super::blend::RampCorner`]): the incoming segment's last jerk
+//!     ramp (its deceleration falling to zero as it comes to rest on the waypoint) and the
+//!     outgoing segment's first (its acceleration rising from zero) run at the same time,
+//!     between line pieces that end decelerating and start accelerating. The joints that
+//!     reverse keep their acceleration through the corner instead of ramping it to zero
+//!     twice, which makes it the quick way round a sharp corner.
 //!
-//! **Corner speeds.** Each corner's largest speed (1) keeps every joint within vmax on both
-//! segments, (2) keeps the blend's corridor deviation bound within δ (bisection on a
-//! verified bound) and (3) lets the blend use at most half of each segment. Its candidates
-//! are fractions of that speed, rest, and the speeds left after shrinking the faster end of
-//! every segment too short for a monotone speed change. A shortest path over the chain of
-//! corners then picks the candidates with the least total duration, so the plan is never
-//! slower than stopping at every waypoint under the same limits. At a tight corridor a
-//! blend at its largest speed can take longer than a stop (the blend coasts at that low
-//! speed while a stop lets both line pieces accelerate from the waypoint); such a corner
-//! stops, exactly on its waypoint.
+//!   Only corner pieces deviate from the polyline.
+//!
+//! **Choosing the turns.** A blend's largest speed (1) keeps every joint within vmax on both
+//! segments, (2) keeps its corridor deviation bound within δ (bisection on a verified bound)
+//! and (3) lets it use at most half of each segment. Its candidates are fractions of that
+//! speed and the speeds left after shrinking the faster end of every segment too short for a
+//! monotone speed change. A ramp corner's candidates are fractions of the largest fraction of
+//! the two segments' scalar accelerations whose window fits (limits, corridor, half of each
+//! segment; bisection). With rest, a shortest path over the chain of corners picks the
+//! candidates with the least total duration, so the plan is never slower than stopping at
+//! every waypoint under the same limits.
 //!
 //! **Corridor norm.** The deviation of a joint position q from the polyline is the weighted
 //! joint-space distance `min over polyline points p of sqrt(Σ_k (w_k (q_k − p_k))²)` with the
 //! input's `weights` w (sim-bridge's `Corridor::joint_weights`; all ones gives the Euclidean
 //! norm). [`WaypointTrajectory::max_deviation`] is an upper bound of it, computed by dense
-//! sampling of every blend plus a Lipschitz margin (see [`super::blend::deviation_bound`]).
+//! sampling of every corner piece plus a Lipschitz margin (see
+//! [`super::blend::deviation_bound`] and [`super::blend::RampCorner::deviation_bound`]).
 //!
-//! **Braking reserve.** Blends and the line pieces next to them are planned with
+//! **Braking reserve.** Corner pieces and the line pieces next to them are planned with
 //! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax; default
 //! reserve 0.05). The reserve is what lets [`super::path_timer::PathTimer`] brake them by
 //! time-scaling within the limits, which it does only as a last resort: it brakes with 1-D
 //! stops along line pieces at the full limits wherever it can, which need no reserve. A line
 //! piece between two stops (or the ends) is planned at the full limits. So a path of two
 //! waypoints takes exactly as long as one `motion::Line`, and the corner choice weighs a
-//! stop's full-limit segments against a blend's reserve.
+//! stop's full-limit segments against a corner piece's reserve.
 //!
 //! # Performance
-//! Planning allocates nothing; its cost is dominated by the line pieces of the corner-speed
-//! choice (up to 25 one-joint calculations per segment) and the bisection (see docs/otg.md
-//! for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
+//! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
+//! (up to 49 one-joint calculations per segment) and the bisections (see docs/otg.md for the
+//! measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
 
 use super::blend::{CornerGeometry, RampCorner, deviation_bound, fraction_profile};
@@ -61,14 +73,16 @@ const SHRINK: f64 = 0.97;
 const SHRINK_PASSES: usize = 400;
 /// Candidate corner speeds besides the shrunk one, as fractions of the largest the corner
 /// allows; the last is rest.
-const FRACTIONS: [f64; BLENDS - 1] = [1.0, 0.7, 0.4, 0.0];
+const FRACTIONS: [f64; BLENDS - 1] = [1.0, 0.7, 0.0];
 /// Number of blend (and rest) candidates per corner.
-const BLENDS: usize = 5;
-/// Ramp-corner candidates: the fractions of each segment's scalar acceleration at which the
-/// window starts and ends.
-const RAMP_FRACTIONS: [f64; RAMPS] = [1.0, 0.75, 0.5, 0.3];
+const BLENDS: usize = 4;
+/// Ramp-corner candidates, as fractions of the largest fraction of each segment's scalar
+/// acceleration at which the corner's window fits (found by bisection).
+const RAMP_FRACTIONS: [f64; RAMPS] = [1.0, 0.75, 0.5];
 /// Number of ramp-corner candidates per corner.
-const RAMPS: usize = 4;
+const RAMPS: usize = 3;
+/// Bisection steps for the largest ramp fraction.
+const RAMP_BISECTIONS: usize = 30;
 /// Number of candidates per corner.
 const CANDIDATES: usize = BLENDS + RAMPS;
 
@@ -710,7 +724,7 @@ impl WaypointTrajectory {
     /// piece could not be built, which the tests cover never happening).
     ///
     /// # Performance
-    /// No allocation. Not for the real-time tick: about a millisecond for 40 waypoints
+    /// No allocation. Not for the real-time tick: about 7 ms for 40 waypoints
     /// (docs/otg.md has the measured figure).
     pub fn plan(input: &WaypointInput, out: &mut WaypointTrajectory) -> Result<(), OtgError> {
         validate_waypoints(input)?;
@@ -863,9 +877,23 @@ impl WaypointTrajectory {
                     cand[c][m + 1] = Turn::Blend(v);
                 }
             }
+            let ramp = |f: f64| ramp_corner(input, &dir, &slim, &corner[c].geom, c, f);
+            let top = if ramp(1.0).is_some() {
+                1.0
+            } else {
+                let (mut lo, mut hi) = (0.0, 1.0);
+                for _ in 0..RAMP_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if ramp(mid).is_some() {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                lo
+            };
             for (m, f) in RAMP_FRACTIONS.iter().enumerate() {
-                let r = ramp_corner(input, &dir, &slim, &corner[c].geom, c, *f);
-                cand[c][BLENDS + m] = r.map_or(Turn::Stop, Turn::Ramp);
+                cand[c][BLENDS + m] = ramp(f * top).map_or(Turn::Stop, Turn::Ramp);
             }
         }
         let mut turn = [Turn::Stop; MAX_WAYPOINTS];
