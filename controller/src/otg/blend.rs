@@ -237,4 +237,70 @@ mod tests {
         assert!(planar_distance(&g, 0.0, 0.5) < 1e-15);
         assert!((planar_distance(&g, -0.1, 0.3) - 0.1).abs() < 1e-15);
     }
+
+    #[test]
+    fn a_ramp_corner_meets_its_line_pieces_in_their_end_states() {
+        let r = RampCorner {
+            a_in: 2.0,
+            a_out: 1.5,
+            t: 0.3,
+        };
+        // Incoming: from the tail state to rest, exactly the tail's distance on.
+        let end = r.incoming().last();
+        let [d_in, _, _] = r.tail();
+        assert!((end.p - d_in).abs() < 1e-15 && end.v.abs() < 1e-15 && end.a.abs() < 1e-15);
+        // Outgoing: from rest to the head state.
+        let out = Pva::default().advance(r.outgoing_jerk(), r.t);
+        let head = r.head();
+        assert!((out.p - head[0]).abs() < 1e-15);
+        assert!((out.v - head[1]).abs() < 1e-15 && (out.a - head[2]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_ramp_corners_velocity_peak_and_deviation_bound_cover_dense_samples() {
+        let r = RampCorner {
+            a_in: 2.5,
+            a_out: 3.0,
+            t: 0.25,
+        };
+        // 60° turn, unit weights, long segments.
+        let g = CornerGeometry {
+            g11: 1.0,
+            g12: 0.5,
+            g22: 1.0,
+            len_in: 1.0,
+            len_out: 1.0,
+        };
+        let bound = r.deviation_bound(&g);
+        let (x_in, y_out) = (r.incoming(), r.outgoing_jerk());
+        for (e1k, e2k) in [(0.6, 0.5), (-0.5, 0.7), (0.3, -0.9), (0.0, 1.0)] {
+            let peak = r.peak_velocity(e1k, e2k);
+            let mut seen: f64 = 0.0;
+            for i in 0..=10_000 {
+                let tau = r.t * i as f64 / 10_000.0;
+                let v = x_in.at(tau).v * e1k + Pva::default().advance(y_out, tau).v * e2k;
+                assert!(v.abs() <= peak * (1.0 + 1e-12), "{e1k} {e2k}: {v} > {peak}");
+                seen = seen.max(v.abs());
+            }
+            assert!(
+                seen >= peak * (1.0 - 1e-6),
+                "{e1k} {e2k}: peak {peak} not reached"
+            );
+        }
+        let mut worst: f64 = 0.0;
+        for i in 0..=10_000 {
+            let tau = r.t * i as f64 / 10_000.0;
+            // Oblique coordinates relative to the corner: X ≤ 0 on the incoming segment.
+            let x = x_in.at(tau).p - r.tail()[0];
+            let y = Pva::default().advance(y_out, tau).p;
+            worst = worst.max(planar_distance(&g, x, y));
+        }
+        assert!(worst > 0.0 && worst <= bound, "{worst} > {bound}");
+        // The bound is tight to within its Lipschitz margin.
+        let margin = 0.5 * r.t * (r.a_in + r.a_out) * r.t / (DEVIATION_SAMPLES - 1) as f64 * 0.5;
+        assert!(
+            bound <= worst + margin + 1e-12,
+            "{bound} vs {worst} + {margin}"
+        );
+    }
 }
