@@ -491,7 +491,8 @@ impl PathTimer {
                 continue;
             }
             // The end of a line piece before a ramp corner is where its nominal motion
-            // already decelerates hard toward the waypoint: a stop from there always fits.
+            // already decelerates hard toward the waypoint (and comes to rest on it, at a
+            // lower jerk than a stop's): a stop from there fits as a rule.
             for ts in [p.t0, p.t0 + p.profile.duration()] {
                 if ts <= self.s {
                     continue;

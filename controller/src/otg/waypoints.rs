@@ -1122,8 +1122,9 @@ impl WaypointTrajectory {
         (self.corners, self.stops)
     }
 
-    /// Corner speeds (Euclidean joint-space speed at each interior distinct waypoint; 0
-    /// where the path stops).
+    /// Corner speeds: the Euclidean joint-space speed at which each interior distinct
+    /// waypoint's corner piece is entered (a blend's speed, or a ramp corner's speed when its
+    /// window starts); 0 where the path stops.
     pub fn corner_speeds(&self) -> &[f64] {
         &self.corner_speeds[..self.corners]
     }
