@@ -981,24 +981,26 @@ impl WaypointTrajectory {
                     }
                 }
                 Turn::Ramp(r) => {
-                    let e2 = dir[i + 1];
                     let mut rstart = corner_at;
                     for k in 0..dofs {
                         rstart[k] -= to[0] * e[k];
-                        let acc = (r.a_in * e[k]).abs().max((r.a_out * e2[k]).abs());
-                        let jerk = (r.a_in * e[k] + r.a_out * e2[k]).abs() / r.t;
-                        out.add_peaks(k, [r.peak_velocity(e[k], e2[k]), acc, jerk]);
                     }
-                    out.max_deviation = out.max_deviation.max(r.deviation_bound(&corner[i].geom));
-                    Piece {
+                    let piece = Piece {
                         t0: t,
                         start: rstart,
                         dir: e,
                         profile: r.incoming(),
-                        dir2: e2,
+                        dir2: dir[i + 1],
                         jerk2: r.outgoing_jerk(),
                         ..Piece::default()
+                    };
+                    let mut pk = [[0.0; MAX_DOFS]; 3];
+                    ramp_peaks(&piece, dofs, 0.0, r.t, &mut pk);
+                    for k in 0..dofs {
+                        out.add_peaks(k, [pk[0][k], pk[1][k], pk[2][k]]);
                     }
+                    out.max_deviation = out.max_deviation.max(r.deviation_bound(&corner[i].geom));
+                    piece
                 }
                 // A stop, or a pass-through without a turn (no corner piece).
                 _ => {
