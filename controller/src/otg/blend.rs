@@ -101,110 +101,230 @@ pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
     worst + speed * h * 0.5
 }
 
-/// A *ramp corner*: the incoming segment's last jerk ramp and the outgoing segment's first
-/// run at the same time.
-///
-/// # Behavior
-/// Over the window `τ ∈ [0, T]` the position is `c + X(τ)·e1 + Y(τ)·e2` (relative to the
-/// corner c). X is the incoming motion's final ramp: its acceleration rises linearly from
-/// `−a_in` to 0 and it comes to rest exactly on the corner; Y is the outgoing motion's
-/// first ramp: from rest on the corner, its acceleration rises linearly from 0 to `a_out`.
-/// With `λ = τ/T`: `X = −a_in·T²·(1 − λ)³/6` and `Y = a_out·T²·λ³/6`. So per joint:
-/// - acceleration `(1 − λ)·(−a_in·e1_k) + λ·(a_out·e2_k)`: a convex combination of the two
-///   segments' end accelerations, within amax whenever each is;
-/// - jerk `(a_in·e1_k + a_out·e2_k)/T`, constant: T is chosen to keep it within jmax;
-/// - velocity `(a_in·T/2)(1 − λ)²·e1_k + (a_out·T/2)·λ²·e2_k`, checked against vmax.
-///
-/// Where the corridor allows it this turns a sharp corner much faster than a blend at
-/// constant speed: the reversing joints keep their acceleration through the corner instead
-/// of ramping it to zero twice, which is the shape of the time-optimal corners the reference
-/// optimizer finds (docs/otg.md).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RampCorner {
-    /// Deceleration of the incoming segment when the window starts (> 0).
-    pub a_in: f64,
-    /// Acceleration of the outgoing segment when the window ends (> 0).
-    pub a_out: f64,
-    /// Window duration T (> 0).
-    pub t: f64,
+/// The per-joint peaks `[|v|, |a|, |j|]` over `[0, dur]` of a motion with constant jerk `j`
+/// from velocity `v0` and acceleration `a0`: the velocity is a quadratic (largest at an end
+/// or where it turns), the acceleration linear, the jerk constant.
+pub fn cubic_peaks(v0: f64, a0: f64, j: f64, dur: f64) -> [f64; 3] {
+    let vel = |t: f64| v0 + t * (a0 + 0.5 * j * t);
+    let mut v = vel(0.0).abs().max(vel(dur).abs());
+    if j != 0.0 {
+        let t = -a0 / j;
+        if t > 0.0 && t < dur {
+            v = v.max(vel(t).abs());
+        }
+    }
+    [v, a0.abs().max((a0 + j * dur).abs()), j.abs()]
 }
 
-impl RampCorner {
+/// A corner whose incoming and outgoing motions overlap: the incoming segment's motion comes
+/// to rest exactly on the corner while the outgoing one starts from rest on it.
+///
+/// # Behavior
+/// Over the window `τ ∈ [0, window]` the position is `c + X(τ)·e1 + Y(τ)·e2` (relative to
+/// the corner c):
+/// - X, the incoming motion, holds the deceleration `a_in` until `window − t_in`, then ramps
+///   it to zero over `t_in` (jerk `a_in/t_in`) and rests on the corner;
+/// - Y, the outgoing motion, ramps its acceleration from zero to `a_out` over `t_out` (jerk
+///   `a_out/t_out`) from rest on the corner, then holds it.
+///
+/// Two shapes are used:
+/// - a **ramp corner** (`t_in = t_out = window`): the two ramps run at the same time, so per
+///   joint the acceleration is a convex combination of the two segments' end accelerations
+///   and the jerks add;
+/// - a **staggered corner** (`window = t_in + t_out`): the outgoing ramp first, while the
+///   incoming motion holds its deceleration, then the incoming ramp, while the outgoing one
+///   holds its acceleration. The jerks never add; the accelerations do, at full size, when
+///   the outgoing ramp ends, so on the joints that reverse `a_in·|e1_k| + a_out·|e2_k|` must
+///   fit within amax_k. It overlaps the two motions twice as long as a ramp corner.
+///
+/// Both keep the reversing joints' acceleration through the corner instead of ramping it to
+/// zero twice, which is the shape of the time-optimal corners the reference optimizer finds
+/// (docs/otg.md). Per joint the motion is piecewise cubic with breaks at `window − t_in` and
+/// `t_out` ([`OverlapCorner::phases`]), so its peaks are exact ([`cubic_peaks`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OverlapCorner {
+    /// Deceleration of the incoming segment before its final ramp (> 0).
+    pub a_in: f64,
+    /// Acceleration of the outgoing segment after its first ramp (> 0).
+    pub a_out: f64,
+    /// Duration of the incoming motion's final ramp (> 0).
+    pub t_in: f64,
+    /// Duration of the outgoing motion's first ramp (> 0).
+    pub t_out: f64,
+    /// Window duration, in `[max(t_in, t_out), t_in + t_out]`.
+    pub window: f64,
+}
+
+/// One phase of an [`OverlapCorner`]: both motions at constant jerk.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OverlapPhase {
+    /// Start time within the window.
+    pub t0: f64,
+    /// Duration (> 0).
+    pub dur: f64,
+    /// The incoming motion's arc length (from the window's start), speed and acceleration
+    /// at the phase's start, and its jerk.
+    pub inc: Pva,
+    pub inc_jerk: f64,
+    /// The outgoing motion's arc length (from the corner), speed and acceleration at the
+    /// phase's start, and its jerk.
+    pub out: Pva,
+    pub out_jerk: f64,
+}
+
+impl OverlapCorner {
+    /// A ramp corner: both ramps over the whole window `t`.
+    pub fn ramp(a_in: f64, a_out: f64, t: f64) -> OverlapCorner {
+        OverlapCorner {
+            a_in,
+            a_out,
+            t_in: t,
+            t_out: t,
+            window: t,
+        }
+    }
+
+    /// A staggered corner: the outgoing ramp `t_out`, then the incoming ramp `t_in`.
+    pub fn staggered(a_in: f64, a_out: f64, t_in: f64, t_out: f64) -> OverlapCorner {
+        OverlapCorner {
+            a_in,
+            a_out,
+            t_in,
+            t_out,
+            window: t_in + t_out,
+        }
+    }
+
+    /// How long the incoming motion holds its deceleration, and the outgoing its acceleration.
+    fn holds(&self) -> (f64, f64) {
+        (
+            (self.window - self.t_in).max(0.0),
+            (self.window - self.t_out).max(0.0),
+        )
+    }
+
     /// Distance before the corner, speed and signed acceleration along the incoming segment
     /// where the window starts.
     pub fn tail(&self) -> [f64; 3] {
+        let (h, _) = self.holds();
+        let (a, t) = (self.a_in, self.t_in);
         [
-            self.a_in * self.t * self.t / 6.0,
-            0.5 * self.a_in * self.t,
-            -self.a_in,
+            a * (t * t / 6.0 + 0.5 * t * h + 0.5 * h * h),
+            a * (0.5 * t + h),
+            -a,
         ]
     }
 
     /// Distance after the corner, speed and acceleration along the outgoing segment where
     /// the window ends.
     pub fn head(&self) -> [f64; 3] {
+        let (_, h) = self.holds();
+        let (a, t) = (self.a_out, self.t_out);
         [
-            self.a_out * self.t * self.t / 6.0,
-            0.5 * self.a_out * self.t,
-            self.a_out,
+            a * (t * t / 6.0 + 0.5 * t * h + 0.5 * h * h),
+            a * (0.5 * t + h),
+            a,
         ]
     }
 
     /// The incoming motion over the window as a 1-D profile of the arc length from the
-    /// window's start: one segment of constant jerk ending at rest.
+    /// window's start: hold, then the final ramp to rest.
     pub fn incoming(&self) -> Profile {
         let [_, v, a] = self.tail();
         let mut p = Profile::new(Pva { p: 0.0, v, a });
-        // One push into an empty profile cannot exhaust its capacity.
-        let _ = p.push(self.a_in / self.t, self.t);
+        // Two pushes into an empty profile cannot exhaust its capacity.
+        let _ = p.push(0.0, self.holds().0);
+        let _ = p.push(self.a_in / self.t_in, self.t_in);
         p
     }
 
-    /// The outgoing motion's start state (at rest) and its constant jerk.
-    pub fn outgoing_jerk(&self) -> f64 {
-        self.a_out / self.t
+    /// The outgoing motion over the window as a 1-D profile of the arc length from the
+    /// corner: the first ramp from rest, then the hold.
+    pub fn outgoing(&self) -> Profile {
+        let mut p = Profile::new(Pva::default());
+        // Two pushes into an empty profile cannot exhaust its capacity.
+        let _ = p.push(self.a_out / self.t_out, self.t_out);
+        let _ = p.push(0.0, self.holds().1);
+        p
     }
 
-    /// The corner's oblique coordinates `(X, Y)` at `λ = τ/T`.
-    fn at(&self, lambda: f64) -> (f64, f64) {
-        let k = self.t * self.t / 6.0;
-        let m = 1.0 - lambda;
-        (
-            -self.a_in * k * m * m * m,
-            self.a_out * k * lambda * lambda * lambda,
-        )
-    }
-
-    /// An upper bound of the weighted corridor deviation over the window: the planar
-    /// distance at [`DEVIATION_SAMPLES`] times plus the Lipschitz margin, with the weighted
-    /// speed bounded by `|X'|·|W e1| + |Y'|·|W e2|` at their largest (the window's ends).
-    pub fn deviation_bound(&self, g: &CornerGeometry) -> f64 {
-        let h = 1.0 / (DEVIATION_SAMPLES - 1) as f64;
-        let mut worst: f64 = 0.0;
-        for i in 0..DEVIATION_SAMPLES {
-            let (x, y) = self.at(i as f64 * h);
-            worst = worst.max(planar_distance(g, x, y));
+    /// The window split where either motion changes its jerk: up to three phases, returned
+    /// with their number.
+    pub fn phases(&self) -> ([OverlapPhase; 3], usize) {
+        let (inc, out) = (self.incoming(), self.outgoing());
+        let (h_in, _) = self.holds();
+        let (b1, b2) = (h_in.min(self.t_out), h_in.max(self.t_out));
+        let mut phases = [OverlapPhase::default(); 3];
+        let mut n = 0;
+        let mut t0 = 0.0;
+        for t1 in [b1, b2, self.window] {
+            let t1 = t1.min(self.window);
+            // Phases shorter than rounding are merged into the next.
+            if t1 - t0 <= 1e-12 * self.window {
+                continue;
+            }
+            let mid = 0.5 * (t0 + t1);
+            phases[n] = OverlapPhase {
+                t0,
+                dur: t1 - t0,
+                inc: inc.at(t0),
+                inc_jerk: inc.jerk_at(mid),
+                out: out.at(t0),
+                out_jerk: out.jerk_at(mid),
+            };
+            n += 1;
+            t0 = t1;
         }
-        let speed = 0.5 * self.t * (self.a_in * g.g11.sqrt() + self.a_out * g.g22.sqrt());
-        worst + speed * self.t * h * 0.5
+        (phases, n)
     }
 
-    /// The largest `|velocity_k|` over the window for a joint whose unit-direction
-    /// components are `e1k`, `e2k`: at an end or where the quadratic turns.
-    pub fn peak_velocity(&self, e1k: f64, e2k: f64) -> f64 {
-        let (u, w) = (
-            0.5 * self.a_in * self.t * e1k,
-            0.5 * self.a_out * self.t * e2k,
-        );
-        let v = |l: f64| (u * (1.0 - l) * (1.0 - l) + w * l * l).abs();
-        let mut out = v(0.0).max(v(1.0));
-        if u + w != 0.0 {
-            let l = u / (u + w);
-            if l > 0.0 && l < 1.0 {
-                out = out.max(v(l));
+    /// The largest `[|v|, |a|, |j|]` over the window of a joint whose unit-direction
+    /// components are `e1k`, `e2k` (exact, per phase).
+    pub fn joint_peaks(&self, e1k: f64, e2k: f64) -> [f64; 3] {
+        let (phases, n) = self.phases();
+        let mut out = [0.0f64; 3];
+        for ph in &phases[..n] {
+            let pk = cubic_peaks(
+                ph.inc.v * e1k + ph.out.v * e2k,
+                ph.inc.a * e1k + ph.out.a * e2k,
+                ph.inc_jerk * e1k + ph.out_jerk * e2k,
+                ph.dur,
+            );
+            for m in 0..3 {
+                out[m] = out[m].max(pk[m]);
             }
         }
         out
+    }
+
+    /// An upper bound of the weighted corridor deviation over the window.
+    ///
+    /// # Behavior
+    /// The planar distance at [`DEVIATION_SAMPLES`] equally spaced times. Between two
+    /// samples `h` apart the weighted speed is at most `s = |X'|·|W e1| + |Y'|·|W e2|` with
+    /// the incoming speed at the earlier sample (it only falls) and the outgoing at the
+    /// later (it only rises), and the distance is 1-Lipschitz, so no point between samples
+    /// with distances `d0`, `d1` is farther than `(d0 + d1 + s·h)/2`.
+    pub fn deviation_bound(&self, g: &CornerGeometry) -> f64 {
+        let (inc, out) = (self.incoming(), self.outgoing());
+        let tail = self.tail()[0];
+        let h = self.window / (DEVIATION_SAMPLES - 1) as f64;
+        let (w1, w2) = (g.g11.sqrt(), g.g22.sqrt());
+        let sample = |i: usize| {
+            let tau = i as f64 * h;
+            let (x, y) = (inc.at(tau), out.at(tau));
+            let d = planar_distance(g, (x.p - tail).min(0.0), y.p.max(0.0));
+            (d, x.v.abs(), y.v.abs())
+        };
+        let mut prev = sample(0);
+        let mut worst = prev.0;
+        for i in 1..DEVIATION_SAMPLES {
+            let next = sample(i);
+            let speed = prev.1 * w1 + next.2 * w2;
+            worst = worst.max(0.5 * (prev.0 + next.0 + speed * h));
+            prev = next;
+        }
+        worst
     }
 }
 
@@ -238,31 +358,45 @@ mod tests {
         assert!((planar_distance(&g, -0.1, 0.3) - 0.1).abs() < 1e-15);
     }
 
-    #[test]
-    fn a_ramp_corner_meets_its_line_pieces_in_their_end_states() {
-        let r = RampCorner {
-            a_in: 2.0,
-            a_out: 1.5,
-            t: 0.3,
-        };
-        // Incoming: from the tail state to rest, exactly the tail's distance on.
-        let end = r.incoming().last();
-        let [d_in, _, _] = r.tail();
-        assert!((end.p - d_in).abs() < 1e-15 && end.v.abs() < 1e-15 && end.a.abs() < 1e-15);
-        // Outgoing: from rest to the head state.
-        let out = Pva::default().advance(r.outgoing_jerk(), r.t);
-        let head = r.head();
-        assert!((out.p - head[0]).abs() < 1e-15);
-        assert!((out.v - head[1]).abs() < 1e-15 && (out.a - head[2]).abs() < 1e-15);
+    /// A ramp corner and a staggered one with unequal ramps.
+    fn overlap_corners() -> [OverlapCorner; 2] {
+        [
+            OverlapCorner::ramp(2.5, 3.0, 0.25),
+            OverlapCorner::staggered(2.0, 1.5, 0.3, 0.2),
+        ]
     }
 
     #[test]
-    fn a_ramp_corners_velocity_peak_and_deviation_bound_cover_dense_samples() {
-        let r = RampCorner {
-            a_in: 2.5,
-            a_out: 3.0,
-            t: 0.25,
-        };
+    fn an_overlap_corner_meets_its_line_pieces_in_their_end_states() {
+        for r in overlap_corners() {
+            // Incoming: from the tail state to rest, exactly the tail's distance on.
+            let end = r.incoming().last();
+            let [d_in, _, _] = r.tail();
+            assert!((end.p - d_in).abs() < 1e-15 && end.v.abs() < 1e-15 && end.a.abs() < 1e-15);
+            // Outgoing: from rest to the head state, over the same window.
+            let out = r.outgoing();
+            let head = r.head();
+            assert!((out.duration() - r.window).abs() < 1e-15);
+            assert!((r.incoming().duration() - r.window).abs() < 1e-15);
+            let e = out.last();
+            assert!((e.p - head[0]).abs() < 1e-15);
+            assert!((e.v - head[1]).abs() < 1e-15 && (e.a - head[2]).abs() < 1e-15);
+            // The phases tile the window, in the two motions' states.
+            let (ph, n) = r.phases();
+            assert_eq!(n, if r.window == r.t_in { 1 } else { 2 });
+            let mut t = 0.0;
+            for p in &ph[..n] {
+                assert!((p.t0 - t).abs() < 1e-15);
+                assert_eq!(p.inc, r.incoming().at(p.t0));
+                assert_eq!(p.out, out.at(p.t0));
+                t += p.dur;
+            }
+            assert!((t - r.window).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn an_overlap_corners_peaks_and_deviation_bound_cover_dense_samples() {
         // 60° turn, unit weights, long segments.
         let g = CornerGeometry {
             g11: 1.0,
@@ -271,36 +405,37 @@ mod tests {
             len_in: 1.0,
             len_out: 1.0,
         };
-        let bound = r.deviation_bound(&g);
-        let (x_in, y_out) = (r.incoming(), r.outgoing_jerk());
-        for (e1k, e2k) in [(0.6, 0.5), (-0.5, 0.7), (0.3, -0.9), (0.0, 1.0)] {
-            let peak = r.peak_velocity(e1k, e2k);
-            let mut seen: f64 = 0.0;
-            for i in 0..=10_000 {
-                let tau = r.t * i as f64 / 10_000.0;
-                let v = x_in.at(tau).v * e1k + Pva::default().advance(y_out, tau).v * e2k;
-                assert!(v.abs() <= peak * (1.0 + 1e-12), "{e1k} {e2k}: {v} > {peak}");
-                seen = seen.max(v.abs());
+        for r in overlap_corners() {
+            let (inc, out) = (r.incoming(), r.outgoing());
+            let n = 20_000;
+            let at = |i: usize| r.window * i as f64 / n as f64;
+            for (e1k, e2k) in [(0.6, 0.5), (-0.5, 0.7), (0.3, -0.9), (0.0, 1.0)] {
+                let peak = r.joint_peaks(e1k, e2k);
+                let mut seen = [0.0f64; 2];
+                for i in 0..=n {
+                    let (x, y) = (inc.at(at(i)), out.at(at(i)));
+                    let v = (x.v * e1k + y.v * e2k).abs();
+                    let a = (x.a * e1k + y.a * e2k).abs();
+                    assert!(v <= peak[0] * (1.0 + 1e-12), "{e1k} {e2k}: {v} > {peak:?}");
+                    assert!(a <= peak[1] * (1.0 + 1e-12), "{e1k} {e2k}: {a} > {peak:?}");
+                    seen = [seen[0].max(v), seen[1].max(a)];
+                }
+                assert!(seen[0] >= peak[0] * (1.0 - 1e-6), "{e1k} {e2k}: v peak");
+                assert!(seen[1] >= peak[1] * (1.0 - 1e-6), "{e1k} {e2k}: a peak");
             }
-            assert!(
-                seen >= peak * (1.0 - 1e-6),
-                "{e1k} {e2k}: peak {peak} not reached"
-            );
+            let bound = r.deviation_bound(&g);
+            let mut worst: f64 = 0.0;
+            for i in 0..=n {
+                // Oblique coordinates relative to the corner: X ≤ 0 on the incoming segment.
+                let x = inc.at(at(i)).p - r.tail()[0];
+                let y = out.at(at(i)).p;
+                worst = worst.max(planar_distance(&g, x, y));
+            }
+            assert!(worst > 0.0 && worst <= bound, "{worst} > {bound}");
+            // The bound is tight to within half its largest Lipschitz step.
+            let h = r.window / (DEVIATION_SAMPLES - 1) as f64;
+            let margin = 0.5 * (r.tail()[1] + r.head()[1]) * h;
+            assert!(bound <= worst + margin, "{bound} vs {worst} + {margin}");
         }
-        let mut worst: f64 = 0.0;
-        for i in 0..=10_000 {
-            let tau = r.t * i as f64 / 10_000.0;
-            // Oblique coordinates relative to the corner: X ≤ 0 on the incoming segment.
-            let x = x_in.at(tau).p - r.tail()[0];
-            let y = Pva::default().advance(y_out, tau).p;
-            worst = worst.max(planar_distance(&g, x, y));
-        }
-        assert!(worst > 0.0 && worst <= bound, "{worst} > {bound}");
-        // The bound is tight to within its Lipschitz margin.
-        let margin = 0.5 * r.t * (r.a_in + r.a_out) * r.t / (DEVIATION_SAMPLES - 1) as f64 * 0.5;
-        assert!(
-            bound <= worst + margin + 1e-12,
-            "{bound} vs {worst} + {margin}"
-        );
     }
 }

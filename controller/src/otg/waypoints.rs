@@ -55,7 +55,7 @@
 //! measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
 
-use super::blend::{CornerGeometry, RampCorner, deviation_bound, fraction_profile};
+use super::blend::{CornerGeometry, OverlapCorner, cubic_peaks, deviation_bound, fraction_profile};
 use super::profile::{Profile, Pva};
 use super::sync::{Trajectory, calculate};
 use super::types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError};
@@ -76,15 +76,22 @@ const SHRINK_PASSES: usize = 400;
 const FRACTIONS: [f64; BLENDS - 1] = [1.0, 0.7, 0.0];
 /// Number of blend (and rest) candidates per corner.
 const BLENDS: usize = 4;
-/// Ramp-corner candidates, as fractions of the largest fraction of each segment's scalar
-/// acceleration at which the corner's window fits (found by bisection).
-const RAMP_FRACTIONS: [f64; RAMPS] = [1.0, 0.75, 0.5];
-/// Number of ramp-corner candidates per corner.
-const RAMPS: usize = 3;
-/// Bisection steps for the largest ramp fraction.
-const RAMP_BISECTIONS: usize = 30;
+/// Overlap-corner candidates: a shape and a fraction of the largest acceleration fraction
+/// at which that shape fits (found by bisection once per shape; equal shapes are adjacent).
+const OVERLAPS: [(Shape, f64); NOVERLAPS] = [
+    (Shape::Ramp, 1.0),
+    (Shape::Ramp, 0.75),
+    (Shape::Ramp, 0.5),
+    (Shape::Staggered(1.0), 1.0),
+    (Shape::Staggered(1.0), 0.7),
+    (Shape::Staggered(2.0), 1.0),
+];
+/// Number of overlap-corner candidates per corner.
+const NOVERLAPS: usize = 6;
+/// Bisection steps for the largest acceleration fraction of an overlap corner.
+const OVERLAP_BISECTIONS: usize = 30;
 /// Number of candidates per corner.
-const CANDIDATES: usize = BLENDS + RAMPS;
+const CANDIDATES: usize = BLENDS + NOVERLAPS;
 
 /// The weighted distance `sqrt(Σ (w_k Δq_k)²)` of `q` to the polyline through `waypoints`
 /// (every segment, ends included): the norm of the corridor. For checking an executed
@@ -159,11 +166,12 @@ impl Default for WaypointInput {
     }
 }
 
-/// One piece: `q(τ) = start + τ·lin + r(τ)·dir + (jerk2·τ³/6)·dir2` for τ in
-/// [0, duration], where r is the piece's 1-D profile (arc length for a line, the integrated
-/// blend fraction for a blend, the incoming arc length for a ramp corner). Only a ramp
-/// corner has the second term (the outgoing motion, from rest on its corner), and then r
-/// has a single segment of constant jerk.
+/// One piece: `q(τ) = start + τ·lin + r(τ)·dir + r2(τ)·dir2` for τ in [0, duration],
+/// where r is the piece's 1-D profile (arc length for a line, the integrated blend fraction
+/// for a blend, the incoming arc length for a phase of an overlap corner) and r2 the
+/// constant-jerk motion `start2.advance(jerk2, τ)`. Only an overlap corner's phases have
+/// the second term (the outgoing motion, relative to its corner), and then r has a single
+/// segment of constant jerk.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Piece {
     pub(crate) t0: f64,
@@ -171,9 +179,11 @@ pub(crate) struct Piece {
     lin: Joints,
     pub(crate) dir: Joints,
     pub(crate) profile: Profile,
-    /// A ramp corner's outgoing direction (zero otherwise).
+    /// An overlap corner phase (the second motion is in use).
+    second: bool,
+    /// An overlap corner phase's outgoing direction, start state and jerk.
     dir2: Joints,
-    /// A ramp corner's outgoing jerk.
+    start2: Pva,
     jerk2: f64,
     /// A line piece from rest to rest, planned at the full limits `scalar` (no braking
     /// reserve): the path timer brakes it as a 1-D stop along its segment.
@@ -197,7 +207,9 @@ impl Default for Piece {
             lin: [0.0; MAX_DOFS],
             dir: [0.0; MAX_DOFS],
             profile: Profile::default(),
+            second: false,
             dir2: [0.0; MAX_DOFS],
+            start2: Pva::default(),
             jerk2: 0.0,
             full: false,
             scalar: [0.0; 3],
@@ -331,8 +343,8 @@ enum Turn {
     Stop,
     /// A blend at this corner speed (> 0).
     Blend(f64),
-    /// A ramp corner.
-    Ramp(RampCorner),
+    /// An overlap corner (ramp or staggered).
+    Overlap(OverlapCorner),
 }
 
 impl Turn {
@@ -380,7 +392,7 @@ impl ChainInput<'_> {
         match turn {
             Turn::Stop => REST,
             Turn::Blend(v) => [self.corner[c].half_length(*v), *v, 0.0],
-            Turn::Ramp(r) => r.tail(),
+            Turn::Overlap(r) => r.tail(),
         }
     }
 
@@ -390,7 +402,7 @@ impl ChainInput<'_> {
         match turn {
             Turn::Stop => REST,
             Turn::Blend(v) => [self.corner[c].half_length(*v), *v, 0.0],
-            Turn::Ramp(r) => r.head(),
+            Turn::Overlap(r) => r.head(),
         }
     }
 
@@ -399,7 +411,7 @@ impl ChainInput<'_> {
         match turn {
             Turn::Stop => 0.0,
             Turn::Blend(v) => self.corner[c].blend_time(*v),
-            Turn::Ramp(r) => r.t,
+            Turn::Overlap(r) => r.window,
         }
     }
 
@@ -633,66 +645,117 @@ fn direction(dofs: usize, a: &Joints, b: &Joints) -> (Joints, f64) {
     (e, len)
 }
 
-/// The ramp corner at corner `c` (between segments `c` and `c + 1`) whose window starts at
-/// the fraction `f` of the incoming segment's scalar acceleration and ends at `f` of the
-/// outgoing one's (both with the braking reserve), or `None` when it breaks a limit, leaves
-/// the corridor or takes more than half of either segment.
+/// The shape of an overlap-corner candidate.
+#[derive(Clone, Copy, PartialEq)]
+enum Shape {
+    /// Both ramps over one window.
+    Ramp,
+    /// The outgoing ramp, then the incoming one, each this many times as long as its
+    /// segment's scalar jerk limit allows.
+    Staggered(f64),
+}
+
+/// The overlap corner of shape `shape` at corner `c` (between segments `c` and `c + 1`)
+/// whose accelerations are the fraction `f` of the segments' scalar accelerations (with the
+/// braking reserve; for a staggered corner, of the largest pair whose sum fits every
+/// joint), or `None` when it breaks a limit, leaves the corridor or takes more than half of
+/// either segment.
 ///
-/// The window lasts as long as the joint with the largest jerk demand
+/// A ramp corner's window lasts as long as the joint with the largest jerk demand
 /// `|a_in·e1_k + a_out·e2_k|` needs at the reserve's jerk limit, and at least as long as each
 /// ramp alone needs at its segment's scalar jerk limit (near an exact reversal the two
 /// cancel).
-fn ramp_corner(
+fn overlap_corner(
     input: &WaypointInput,
     dir: &[Joints; MAX_WAYPOINTS],
     slim: &[[f64; 3]; MAX_WAYPOINTS],
     geom: &CornerGeometry,
     c: usize,
+    shape: Shape,
     f: f64,
-) -> Option<RampCorner> {
+) -> Option<OverlapCorner> {
     let alpha = 1.0 - input.brake_reserve;
+    let l = &input.limits;
     let (e1, e2) = (&dir[c], &dir[c + 1]);
-    let (a_in, a_out) = (f * slim[c][1], f * slim[c + 1][1]);
-    let mut t = (a_in / slim[c][2]).max(a_out / slim[c + 1][2]);
-    for k in 0..input.dofs {
-        t = t.max((a_in * e1[k] + a_out * e2[k]).abs() / (alpha * input.limits.max_jerk[k]));
-    }
-    let r = RampCorner { a_in, a_out, t };
+    let (lin, lout) = (&slim[c], &slim[c + 1]);
+    let r = match shape {
+        Shape::Ramp => {
+            let (a_in, a_out) = (f * lin[1], f * lout[1]);
+            let mut t = (a_in / lin[2]).max(a_out / lout[2]);
+            for k in 0..input.dofs {
+                t = t.max((a_in * e1[k] + a_out * e2[k]).abs() / (alpha * l.max_jerk[k]));
+            }
+            OverlapCorner::ramp(a_in, a_out, t)
+        }
+        Shape::Staggered(m) => {
+            // When the outgoing ramp ends both accelerations are at full size: on the
+            // joints that reverse they add.
+            let mut share: f64 = 1.0;
+            for k in 0..input.dofs {
+                let sum = (lout[1] * e2[k] - lin[1] * e1[k]).abs();
+                if sum > 0.0 {
+                    share = share.min(alpha * l.max_acceleration[k] / sum);
+                }
+            }
+            let (a_in, a_out) = (f * share * lin[1], f * share * lout[1]);
+            OverlapCorner::staggered(a_in, a_out, m * a_in / lin[2], m * a_out / lout[2])
+        }
+    };
     // A line piece can only end (start) in the window's state if the speed it had before
     // (will have after) the ramp stays within its limit: v + a²/(2j) ≤ vmax.
     let reachable = |end: [f64; 3], l: &[f64; 3]| end[1] + end[2] * end[2] / (2.0 * l[2]) <= l[0];
-    let fits = t.is_finite()
-        && t > 0.0
-        && reachable(r.tail(), &slim[c])
-        && reachable(r.head(), &slim[c + 1])
+    let within = |k: usize| {
+        let [v, a, j] = r.joint_peaks(e1[k], e2[k]);
+        let tol = 1.0 + 1e-12;
+        v <= l.max_velocity[k]
+            && a <= alpha * l.max_acceleration[k] * tol
+            && j <= alpha * l.max_jerk[k] * tol
+    };
+    let fits = r.window.is_finite()
+        && r.t_in > 0.0
+        && r.t_out > 0.0
+        && reachable(r.tail(), lin)
+        && reachable(r.head(), lout)
         && r.tail()[0] <= 0.5 * geom.len_in
         && r.head()[0] <= 0.5 * geom.len_out
-        && (0..input.dofs).all(|k| r.peak_velocity(e1[k], e2[k]) <= input.limits.max_velocity[k]);
+        && (0..input.dofs).all(within);
     (fits && r.deviation_bound(geom) <= input.delta).then_some(r)
 }
 
-/// Adds to `out` the per-joint peaks of |v|, |a|, |j| of ramp-corner piece `p` over its times
-/// `[ta, tb]`. Its primary profile is one segment of constant jerk and its second motion
-/// starts at rest, so per joint the velocity is a quadratic in τ (largest at an end or
-/// where it turns), the acceleration is linear and the jerk constant.
-fn ramp_peaks(p: &Piece, dofs: usize, ta: f64, tb: f64, out: &mut [Joints; 3]) {
-    let s = p.profile.first();
+/// The largest fraction in [0, 1] for which `fits` holds: 1, or the bisection's lower end
+/// (0 when none fits).
+fn largest_fraction(fits: impl Fn(f64) -> bool) -> f64 {
+    if fits(1.0) {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..OVERLAP_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if fits(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Adds to `out` the per-joint peaks of |v|, |a|, |j| of overlap-corner phase `p` over its
+/// times `[ta, tb]`: both of its motions have constant jerk ([`cubic_peaks`]).
+fn phase_peaks(p: &Piece, dofs: usize, ta: f64, tb: f64, out: &mut [Joints; 3]) {
+    let (s, s2) = (p.profile.at(ta), p.start2.advance(p.jerk2, ta));
     let j1 = p.profile.jerk_at(0.0);
     for k in 0..dofs {
         let (d, d2) = (p.dir[k], p.dir2[k]);
-        let jerk = j1 * d + p.jerk2 * d2;
-        let vel = |t: f64| p.lin[k] + (s.v + s.a * t) * d + 0.5 * t * t * jerk;
-        let acc = |t: f64| s.a * d + t * jerk;
-        let mut v = vel(ta).abs().max(vel(tb).abs());
-        if jerk != 0.0 {
-            let t = -s.a * d / jerk;
-            if t > ta && t < tb {
-                v = v.max(vel(t).abs());
-            }
+        let pk = cubic_peaks(
+            p.lin[k] + s.v * d + s2.v * d2,
+            s.a * d + s2.a * d2,
+            j1 * d + p.jerk2 * d2,
+            tb - ta,
+        );
+        for m in 0..3 {
+            out[m][k] = out[m][k].max(pk[m]);
         }
-        out[0][k] = out[0][k].max(v);
-        out[1][k] = out[1][k].max(acc(ta).abs()).max(acc(tb).abs());
-        out[2][k] = out[2][k].max(jerk.abs());
     }
 }
 
@@ -877,23 +940,13 @@ impl WaypointTrajectory {
                     cand[c][m + 1] = Turn::Blend(v);
                 }
             }
-            let ramp = |f: f64| ramp_corner(input, &dir, &slim, &corner[c].geom, c, f);
-            let top = if ramp(1.0).is_some() {
-                1.0
-            } else {
-                let (mut lo, mut hi) = (0.0, 1.0);
-                for _ in 0..RAMP_BISECTIONS {
-                    let mid = 0.5 * (lo + hi);
-                    if ramp(mid).is_some() {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
+            let mut top = (None, 0.0);
+            for (m, &(shape, f)) in OVERLAPS.iter().enumerate() {
+                let ov = |f: f64| overlap_corner(input, &dir, &slim, &corner[c].geom, c, shape, f);
+                if top.0 != Some(shape) {
+                    top = (Some(shape), largest_fraction(|f| ov(f).is_some()));
                 }
-                lo
-            };
-            for (m, f) in RAMP_FRACTIONS.iter().enumerate() {
-                cand[c][BLENDS + m] = ramp(f * top).map_or(Turn::Stop, Turn::Ramp);
+                cand[c][BLENDS + m] = ov(f * top.1).map_or(Turn::Stop, Turn::Overlap);
             }
         }
         let mut turn = [Turn::Stop; MAX_WAYPOINTS];
@@ -980,27 +1033,40 @@ impl WaypointTrajectory {
                         ..Piece::default()
                     }
                 }
-                Turn::Ramp(r) => {
-                    let mut rstart = corner_at;
-                    for k in 0..dofs {
-                        rstart[k] -= to[0] * e[k];
-                    }
-                    let piece = Piece {
-                        t0: t,
-                        start: rstart,
-                        dir: e,
-                        profile: r.incoming(),
-                        dir2: dir[i + 1],
-                        jerk2: r.outgoing_jerk(),
-                        ..Piece::default()
-                    };
-                    let mut pk = [[0.0; MAX_DOFS]; 3];
-                    ramp_peaks(&piece, dofs, 0.0, r.t, &mut pk);
-                    for k in 0..dofs {
-                        out.add_peaks(k, [pk[0][k], pk[1][k], pk[2][k]]);
+                Turn::Overlap(r) => {
+                    // One piece per phase: the incoming motion (relative to where the window
+                    // starts) on `e`, the outgoing one (relative to the corner) on the next
+                    // segment's direction.
+                    let (phases, np) = r.phases();
+                    for ph in &phases[..np] {
+                        let mut pstart = corner_at;
+                        for k in 0..dofs {
+                            pstart[k] -= (to[0] - ph.inc.p) * e[k];
+                        }
+                        let mut profile = Profile::new(Pva { p: 0.0, ..ph.inc });
+                        // One push into an empty profile cannot exhaust its capacity.
+                        let _ = profile.push(ph.inc_jerk, ph.dur);
+                        let piece = Piece {
+                            t0: t + ph.t0,
+                            start: pstart,
+                            dir: e,
+                            profile,
+                            second: true,
+                            dir2: dir[i + 1],
+                            start2: ph.out,
+                            jerk2: ph.out_jerk,
+                            ..Piece::default()
+                        };
+                        let mut pk = [[0.0; MAX_DOFS]; 3];
+                        phase_peaks(&piece, dofs, 0.0, ph.dur, &mut pk);
+                        for k in 0..dofs {
+                            out.add_peaks(k, [pk[0][k], pk[1][k], pk[2][k]]);
+                        }
+                        out.push(piece)?;
                     }
                     out.max_deviation = out.max_deviation.max(r.deviation_bound(&corner[i].geom));
-                    piece
+                    t += r.window;
+                    continue;
                 }
                 // A stop, or a pass-through without a turn (no corner piece).
                 _ => {
@@ -1069,8 +1135,8 @@ impl WaypointTrajectory {
             }
             let dur = p.profile.duration();
             let (ta, tb) = ((t0 - p.t0).clamp(0.0, dur), (t1 - p.t0).clamp(0.0, dur));
-            if p.jerk2 != 0.0 {
-                ramp_peaks(p, self.dofs, ta, tb, &mut out);
+            if p.second {
+                phase_peaks(p, self.dofs, ta, tb, &mut out);
                 continue;
             }
             let [vlo, vhi, a, j] = p.profile.range(ta, tb);
@@ -1178,7 +1244,7 @@ impl WaypointTrajectory {
         let tau = (t - p.t0).max(0.0);
         let within = tau.min(p.profile.duration());
         let r: Pva = p.profile.at(within);
-        let r2 = Pva::default().advance(p.jerk2, within);
+        let r2 = p.start2.advance(p.jerk2, within);
         for k in 0..dofs {
             out.position[k] = p.start[k] + tau * p.lin[k] + r.p * p.dir[k] + r2.p * p.dir2[k];
             out.velocity[k] = p.lin[k] + r.v * p.dir[k] + r2.v * p.dir2[k];
