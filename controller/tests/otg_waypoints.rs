@@ -573,7 +573,8 @@ fn a_reversal_stops_or_turns_on_the_line_and_duplicates_are_harmless() {
     for i in 0..=n {
         traj.at_time(i as f64 * 1e-4, &mut st);
         max_x = max_x.max(st.position[0]);
-        assert!(st.position[1] >= -1e-12);
+        // The 90° corner at (0.1, 0) is moved outward (below y = 0), within the corridor.
+        assert!(st.position[1] >= -DELTA);
     }
     assert!(
         max_x <= 0.4 + 1e-12,

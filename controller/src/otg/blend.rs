@@ -26,8 +26,26 @@ use super::transfer::transfer;
 /// Number of samples over one blend for the deviation bound.
 pub const DEVIATION_SAMPLES: usize = 65;
 
-/// The weighted geometry of one corner: Gram matrix of `W·e1`, `W·e2` and the segment
-/// lengths (Euclidean, the unit of the path parameter).
+/// One of the planner's segments at a corner, seen from its waypoint W: the segment is
+/// `W + t·r` for t in [0, 1], with the weighted inner products it needs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefSegment {
+    /// |W r|².
+    pub rr: f64,
+    /// (W σ)·(W r), with σ the corner's shift.
+    pub sr: f64,
+    /// (W e1)·(W r).
+    pub e1r: f64,
+    /// (W e2)·(W r).
+    pub e2r: f64,
+}
+
+/// The weighted geometry of one corner.
+///
+/// The corner pieces are planned around the corner point `C = W + σ`: the waypoint W,
+/// moved by σ (outward, see `waypoints.rs`; σ = 0 when not moved), between the segments
+/// that run into and out of C with unit directions e1, e2. Their deviation is measured
+/// against the planner's own two segments at W, `refs` (the polyline that was checked).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CornerGeometry {
     /// |W e1|².
@@ -36,10 +54,58 @@ pub struct CornerGeometry {
     pub g12: f64,
     /// |W e2|².
     pub g22: f64,
-    /// Length of the incoming segment.
+    /// Length of the incoming segment (Euclidean, the unit of the path parameter).
     pub len_in: f64,
     /// Length of the outgoing segment.
     pub len_out: f64,
+    /// |W σ|², (W σ)·(W e1), (W σ)·(W e2).
+    pub ss: f64,
+    pub s1: f64,
+    pub s2: f64,
+    /// The planner's incoming segment (r = previous waypoint − W) and outgoing one
+    /// (r = next waypoint − W).
+    pub refs: [RefSegment; 2],
+}
+
+impl CornerGeometry {
+    /// The geometry of corner point `W + shift` between unit directions `e1`, `e2` (over
+    /// `dofs` joints, weights `w`), with the planner's segments `r_in`, `r_out` from W.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        w: &[f64],
+        e1: &[f64],
+        e2: &[f64],
+        len_in: f64,
+        len_out: f64,
+        shift: &[f64],
+        r_in: &[f64],
+        r_out: &[f64],
+    ) -> CornerGeometry {
+        let dot = |a: &[f64], b: &[f64]| -> f64 {
+            a.iter()
+                .zip(b)
+                .zip(w)
+                .map(|((x, y), wk)| wk * wk * x * y)
+                .sum()
+        };
+        let reference = |r: &[f64]| RefSegment {
+            rr: dot(r, r),
+            sr: dot(shift, r),
+            e1r: dot(e1, r),
+            e2r: dot(e2, r),
+        };
+        CornerGeometry {
+            g11: dot(e1, e1),
+            g12: dot(e1, e2),
+            g22: dot(e2, e2),
+            len_in,
+            len_out,
+            ss: dot(shift, shift),
+            s1: dot(shift, e1),
+            s2: dot(shift, e2),
+            refs: [reference(r_in), reference(r_out)],
+        }
+    }
 }
 
 /// The blend fraction φ as a 1-D profile: position r = ∫φ, velocity φ, acceleration φ'.
@@ -51,28 +117,24 @@ pub fn fraction_profile(a_lim: f64, j_lim: f64) -> Profile {
     Profile::of_transfer(Pva::default(), &transfer(0.0, 0.0, 1.0, j_lim, a_lim))
 }
 
-/// Weighted distance of the planar point `x·e1 + y·e2` (relative to the corner, x ≤ 0 ≤ y)
-/// to the union of the incoming segment {t·e1, t ∈ [−len_in, 0]} and the outgoing segment
-/// {t·e2, t ∈ [0, len_out]}.
+/// Weighted distance of the point `C + x·e1 + y·e2` (in the corner's oblique coordinates)
+/// to the planner's two segments at the corner ([`CornerGeometry::refs`]). A distance to
+/// part of the polyline, so an upper bound of the distance to all of it.
 #[inline]
-pub fn planar_distance(g: &CornerGeometry, x: f64, y: f64) -> f64 {
-    // Incoming segment: minimize |(x − t) f1 + y f2|² over t.
-    let t1 = if g.g11 > 0.0 {
-        (x + y * g.g12 / g.g11).clamp(-g.len_in, 0.0)
-    } else {
-        x
-    };
-    let dx = x - t1;
-    let d1 = dx * dx * g.g11 + 2.0 * dx * y * g.g12 + y * y * g.g22;
-    // Outgoing segment: minimize |x f1 + (y − t) f2|² over t.
-    let t2 = if g.g22 > 0.0 {
-        (y + x * g.g12 / g.g22).clamp(0.0, g.len_out)
-    } else {
-        y
-    };
-    let dy = y - t2;
-    let d2 = x * x * g.g11 + 2.0 * x * dy * g.g12 + dy * dy * g.g22;
-    d1.min(d2).max(0.0).sqrt()
+pub fn corner_distance(g: &CornerGeometry, x: f64, y: f64) -> f64 {
+    // q − W = σ + x e1 + y e2, and its squared norm.
+    let qq = g.ss + x * x * g.g11 + y * y * g.g22 + 2.0 * (x * g.s1 + y * g.s2 + x * y * g.g12);
+    let mut best = f64::INFINITY;
+    for r in &g.refs {
+        let qr = r.sr + x * r.e1r + y * r.e2r;
+        let t = if r.rr > 0.0 {
+            (qr / r.rr).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        best = best.min(qq - 2.0 * t * qr + t * t * r.rr);
+    }
+    best.max(0.0).sqrt()
 }
 
 /// An upper bound of the weighted corridor deviation of the blend with speed `v` and
@@ -95,7 +157,7 @@ pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
         let r = phi.at(tau).p;
         let x = v * (tau - r - 0.5 * t_b);
         let y = v * r;
-        worst = worst.max(planar_distance(g, x.min(0.0), y.max(0.0)));
+        worst = worst.max(corner_distance(g, x.min(0.0), y.max(0.0)));
     }
     let speed = v * g.g11.max(g.g22).sqrt();
     worst + speed * h * 0.5
@@ -313,7 +375,7 @@ impl OverlapCorner {
         let sample = |i: usize| {
             let tau = i as f64 * h;
             let (x, y) = (inc.at(tau), out.at(tau));
-            let d = planar_distance(g, (x.p - tail).min(0.0), y.p.max(0.0));
+            let d = corner_distance(g, (x.p - tail).min(0.0), y.p.max(0.0));
             (d, x.v.abs(), y.v.abs())
         };
         let mut prev = sample(0);
@@ -345,17 +407,42 @@ mod tests {
 
     #[test]
     fn a_point_on_a_segment_has_zero_distance_and_off_it_the_perpendicular_one() {
-        // Right angle, unit weights.
-        let g = CornerGeometry {
-            g11: 1.0,
-            g12: 0.0,
-            g22: 1.0,
-            len_in: 1.0,
-            len_out: 1.0,
-        };
-        assert!(planar_distance(&g, -0.5, 0.0) < 1e-15);
-        assert!(planar_distance(&g, 0.0, 0.5) < 1e-15);
-        assert!((planar_distance(&g, -0.1, 0.3) - 0.1).abs() < 1e-15);
+        // Right angle, unit weights, unit segments.
+        let g = unshifted(&[1.0, 0.0], &[0.0, 1.0]);
+        assert!(corner_distance(&g, -0.5, 0.0) < 1e-15);
+        assert!(corner_distance(&g, 0.0, 0.5) < 1e-15);
+        assert!((corner_distance(&g, -0.1, 0.3) - 0.1).abs() < 1e-15);
+        // Beyond the incoming segment's far end, the distance to that end.
+        assert!((corner_distance(&g, -1.3, 0.4) - 0.5).abs() < 1e-15);
+    }
+
+    /// A corner at its waypoint with unit segments, unit weights.
+    fn unshifted(e1: &[f64], e2: &[f64]) -> CornerGeometry {
+        let r_in: Vec<f64> = e1.iter().map(|x| -x).collect();
+        CornerGeometry::new(&[1.0; 2], e1, e2, 1.0, 1.0, &[0.0; 2], &r_in, e2)
+    }
+
+    #[test]
+    fn a_moved_corner_is_measured_against_the_planners_segments() {
+        // Right angle at the origin, the corner point moved outward by (0.1, −0.1): the
+        // moved point itself is 0.1·√2 from the waypoint, and a point on the moved
+        // segments' inside can be closer to the planner's segments than to the moved ones.
+        let (e1, e2) = ([1.0, 0.0], [0.0, 1.0]);
+        let g = CornerGeometry::new(
+            &[1.0; 2],
+            &e1,
+            &e2,
+            1.0,
+            1.0,
+            &[0.1, -0.1],
+            &[-1.0, 0.0],
+            &[0.0, 1.0],
+        );
+        assert!((corner_distance(&g, 0.0, 0.0) - 0.1 * 2f64.sqrt()).abs() < 1e-15);
+        // C + (−0.1, 0.1) is the waypoint itself.
+        assert!(corner_distance(&g, -0.1, 0.1) < 1e-9);
+        // On the moved incoming segment well before the corner: 0.1 below the planner's.
+        assert!((corner_distance(&g, -0.5, 0.0) - 0.1).abs() < 1e-15);
     }
 
     /// A ramp corner and a staggered one with unequal ramps.
@@ -397,14 +484,8 @@ mod tests {
 
     #[test]
     fn an_overlap_corners_peaks_and_deviation_bound_cover_dense_samples() {
-        // 60° turn, unit weights, long segments.
-        let g = CornerGeometry {
-            g11: 1.0,
-            g12: 0.5,
-            g22: 1.0,
-            len_in: 1.0,
-            len_out: 1.0,
-        };
+        // 60° turn, unit weights, unit segments.
+        let g = unshifted(&[1.0, 0.0], &[0.5, 0.75f64.sqrt()]);
         for r in overlap_corners() {
             let (inc, out) = (r.incoming(), r.outgoing());
             let n = 20_000;
@@ -429,7 +510,7 @@ mod tests {
                 // Oblique coordinates relative to the corner: X ≤ 0 on the incoming segment.
                 let x = inc.at(at(i)).p - r.tail()[0];
                 let y = out.at(at(i)).p;
-                worst = worst.max(planar_distance(&g, x, y));
+                worst = worst.max(corner_distance(&g, x, y));
             }
             assert!(worst > 0.0 && worst <= bound, "{worst} > {bound}");
             // The bound is tight to within half its largest Lipschitz step.

@@ -92,6 +92,13 @@ const NOVERLAPS: usize = 6;
 const OVERLAP_BISECTIONS: usize = 30;
 /// Number of candidates per corner.
 const CANDIDATES: usize = BLENDS + NOVERLAPS;
+/// How far the segments next to a corner are moved outward at the corner, as a fraction of
+/// δ ([`moved`]), and the most the corner itself may move.
+const MOVE: f64 = 0.6;
+const MOVE_CAP: f64 = 0.95;
+/// Corners are moved only between these cosines of the turn (about 8° to 150°).
+const MOVE_MIN_COS: f64 = -0.87;
+const MOVE_MAX_COS: f64 = 0.99;
 
 /// The weighted distance `sqrt(Σ (w_k Δq_k)²)` of `q` to the polyline through `waypoints`
 /// (every segment, ends included): the norm of the corridor. For checking an executed
@@ -459,26 +466,12 @@ impl ChainInput<'_> {
         }
         let len = self.len[i];
         let rem = len - from[0] - to[0];
-        let [vmax, amax, jmax] = self.limits(i, from, to);
-        let mut inp = Input {
-            dofs: 1,
-            ..Input::default()
-        };
-        inp.current.velocity[0] = from[1];
-        inp.current.acceleration[0] = from[2];
-        inp.target.position[0] = rem;
-        inp.target.velocity[0] = to[1];
-        inp.target.acceleration[0] = to[2];
-        inp.limits.max_velocity[0] = vmax;
-        inp.limits.max_acceleration[0] = amax;
-        inp.limits.max_jerk[0] = jmax;
-        match calculate(&inp, one) {
-            Ok(()) => {}
-            // A ramp corner's end state may not be reachable at all: no such line piece.
+        let prof = match line_profile(rem, from, to, self.limits(i, from, to), one) {
+            Ok(p) => p,
+            // An overlap corner's end state may not be reachable at all: no such line piece.
             Err(_) if from[2] != 0.0 || to[2] != 0.0 => return Ok(None),
             Err(e) => return Err(e),
-        }
-        let prof = *one.profile(0);
+        };
         let (lo, hi) = prof.position_range();
         let tol = 1e-9 * len.max(1e-3);
         Ok((lo >= -tol && hi <= rem + tol).then_some(prof))
@@ -626,6 +619,118 @@ pub fn validate_waypoints(input: &WaypointInput) -> Result<(), OtgError> {
         return Err(invalid(0, 0, Field::Tolerance, input.brake_reserve));
     }
     Ok(())
+}
+
+/// How far an interior waypoint's corner is moved outward: along the outward bisector of
+/// the corner in the weighted norm, so far that the two segments' ends there move
+/// [`MOVE`]·δ away from the planner's lines (the corner itself by that over cos(θ/2), at
+/// most [`MOVE_CAP`]·δ, so a stop on it stays inside the corridor), at most a tenth of the
+/// shorter segment, and not at all where the turn is slight or nearly a reversal.
+///
+/// Why: a corner piece cuts the inside of its corner, so on its own it uses only the inner
+/// half of the corridor. Moved outward, the segments next to the corner run inside the
+/// corridor's outer half and the corner piece, measured against the planner's segments at
+/// the waypoint ([`CornerGeometry`]), may cut deeper. A line piece on a moved segment is
+/// within the larger of its ends' moves of the planner's segment (the distance between two
+/// segments is convex along them).
+fn moved(input: &WaypointInput, a: &Joints, w: &Joints, b: &Joints) -> Joints {
+    let dofs = input.dofs;
+    let (e1, l1) = direction(dofs, a, w);
+    let (e2, l2) = direction(dofs, w, b);
+    let (n1, n2) = (weighted_norm(input, &e1), weighted_norm(input, &e2));
+    let mut out = [0.0; MAX_DOFS];
+    let cos: f64 = (0..dofs).map(|k| e1[k] * e2[k]).sum();
+    if n1 <= 0.0 || n2 <= 0.0 || !(MOVE_MIN_COS..=MOVE_MAX_COS).contains(&cos) {
+        return out;
+    }
+    for k in 0..dofs {
+        out[k] = e1[k] / n1 - e2[k] / n2;
+    }
+    let (wn, n) = (
+        weighted_norm(input, &out),
+        (0..dofs).map(|k| out[k] * out[k]).sum::<f64>().sqrt(),
+    );
+    if wn <= 0.0 {
+        return [0.0; MAX_DOFS];
+    }
+    // |ê1 − ê2| = 2 sin(θ/2) for the turn θ in the weighted norm; moving the corner by
+    // MOVE·δ/cos(θ/2) moves both segments' ends MOVE·δ away from the planner's lines.
+    let half_cos = (1.0 - 0.25 * wn * wn).max(0.0).sqrt();
+    let s = (MOVE * input.delta / half_cos.max(1e-9)).min(MOVE_CAP * input.delta);
+    let scale = (s / wn).min(0.1 * l1.min(l2) / n);
+    for x in out[..dofs].iter_mut() {
+        *x *= scale;
+    }
+    out
+}
+
+/// The weighted norm `sqrt(Σ (w_k x_k)²)` of the corridor.
+fn weighted_norm(input: &WaypointInput, x: &Joints) -> f64 {
+    (0..input.dofs)
+        .map(|k| (input.weights[k] * x[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The indices of the distinct consecutive waypoints (zero-length segments carry no
+/// direction) and their number.
+fn distinct(input: &WaypointInput) -> ([usize; MAX_WAYPOINTS], usize) {
+    let mut pts = [0usize; MAX_WAYPOINTS];
+    let mut np = 0;
+    for i in 0..input.count {
+        if np == 0
+            || direction(
+                input.dofs,
+                &input.waypoints[pts[np - 1]],
+                &input.waypoints[i],
+            )
+            .1 > 0.0
+        {
+            pts[np] = i;
+            np += 1;
+        }
+    }
+    (pts, np)
+}
+
+/// The duration of stopping at every waypoint: a time-optimal line from rest to rest per
+/// segment at the full limits, as the turn choice's rest candidates plan it.
+fn stop_everywhere(input: &WaypointInput) -> Result<f64, OtgError> {
+    let (pts, np) = distinct(input);
+    let mut one = Trajectory::default();
+    let mut total = 0.0;
+    for w in pts[..np].windows(2) {
+        let (a, b) = (&input.waypoints[w[0]], &input.waypoints[w[1]]);
+        let (e, len) = direction(input.dofs, a, b);
+        let lim = scalar_limits(input.dofs, &e, &input.limits, 1.0);
+        total += line_profile(len, &REST, &REST, lim, &mut one)?.duration();
+    }
+    Ok(total)
+}
+
+/// The 1-D time-optimal profile over the distance `rem` from the end state `from` (speed,
+/// acceleration at indices 1, 2) to `to` under the scalar limits `lim`.
+fn line_profile(
+    rem: f64,
+    from: &[f64; 3],
+    to: &[f64; 3],
+    lim: [f64; 3],
+    one: &mut Trajectory,
+) -> Result<Profile, OtgError> {
+    let mut inp = Input {
+        dofs: 1,
+        ..Input::default()
+    };
+    inp.current.velocity[0] = from[1];
+    inp.current.acceleration[0] = from[2];
+    inp.target.position[0] = rem;
+    inp.target.velocity[0] = to[1];
+    inp.target.acceleration[0] = to[2];
+    inp.limits.max_velocity[0] = lim[0];
+    inp.limits.max_acceleration[0] = lim[1];
+    inp.limits.max_jerk[0] = lim[2];
+    calculate(&inp, one)?;
+    Ok(*one.profile(0))
 }
 
 /// Unit direction and length of `b − a` over the first `dofs` joints.
@@ -791,19 +896,25 @@ impl WaypointTrajectory {
     /// (docs/otg.md has the measured figure).
     pub fn plan(input: &WaypointInput, out: &mut WaypointTrajectory) -> Result<(), OtgError> {
         validate_waypoints(input)?;
+        Self::plan_corners(input, true, out)?;
+        // Moving the corners lengthens the segments, so a plan that stops at a moved corner
+        // can be slower than stopping at every waypoint: then the corners stay put, and
+        // rest at every waypoint is again among the choices.
+        if out.corners > 0 && out.duration > stop_everywhere(input)? {
+            Self::plan_corners(input, false, out)?;
+        }
+        Ok(())
+    }
+
+    /// [`Self::plan`] with the interior corners moved outward ([`moved`]) or not.
+    fn plan_corners(
+        input: &WaypointInput,
+        move_corners: bool,
+        out: &mut WaypointTrajectory,
+    ) -> Result<(), OtgError> {
         let dofs = input.dofs;
         let alpha = 1.0 - input.brake_reserve;
-        // Distinct consecutive points only (zero-length segments carry no direction).
-        let mut pts = [0usize; MAX_WAYPOINTS];
-        let mut np = 0;
-        for i in 0..input.count {
-            if np == 0
-                || direction(dofs, &input.waypoints[pts[np - 1]], &input.waypoints[i]).1 > 0.0
-            {
-                pts[np] = i;
-                np += 1;
-            }
-        }
+        let (pts, np) = distinct(input);
         out.dofs = dofs;
         out.n = 0;
         out.duration = 0.0;
@@ -817,13 +928,26 @@ impl WaypointTrajectory {
         out.stops = 0;
         out.end = input.waypoints[input.count - 1];
         let nseg = np - 1;
+        // The corner points: the waypoints, the interior ones moved outward (see `moved`).
+        let mut at = [[0.0; MAX_DOFS]; MAX_WAYPOINTS];
+        for i in 0..np {
+            at[i] = input.waypoints[pts[i]];
+            if move_corners && i > 0 && i + 1 < np {
+                let [a, w, b] = [pts[i - 1], pts[i], pts[i + 1]].map(|j| &input.waypoints[j]);
+                let shift = moved(input, a, w, b);
+                for k in 0..dofs {
+                    at[i][k] += shift[k];
+                }
+                out.max_deviation = out.max_deviation.max(weighted_norm(input, &shift));
+            }
+        }
         // Segment directions, lengths and scalar limits.
         let mut dir = [[0.0; MAX_DOFS]; MAX_WAYPOINTS];
         let mut len = [0.0; MAX_WAYPOINTS];
         let mut slim = [[0.0; 3]; MAX_WAYPOINTS];
         let mut slim_full = [[0.0; 3]; MAX_WAYPOINTS];
         for i in 0..nseg {
-            let (e, l) = direction(dofs, &input.waypoints[pts[i]], &input.waypoints[pts[i + 1]]);
+            let (e, l) = direction(dofs, &at[i], &at[i + 1]);
             dir[i] = e;
             len[i] = l;
             slim[i] = scalar_limits(dofs, &e, &input.limits, alpha);
@@ -836,28 +960,35 @@ impl WaypointTrajectory {
             let (e1, e2) = (&dir[c], &dir[c + 1]);
             let mut a0 = f64::INFINITY;
             let mut j0 = f64::INFINITY;
-            let (mut g11, mut g12, mut g22) = (0.0, 0.0, 0.0);
             for k in 0..dofs {
                 let de = (e2[k] - e1[k]).abs();
                 if de > 0.0 {
                     a0 = a0.min(alpha * input.limits.max_acceleration[k] / de);
                     j0 = j0.min(alpha * input.limits.max_jerk[k] / de);
                 }
-                let w2 = input.weights[k] * input.weights[k];
-                g11 += w2 * e1[k] * e1[k];
-                g12 += w2 * e1[k] * e2[k];
-                g22 += w2 * e2[k] * e2[k];
+            }
+            // Measured against the planner's segments at the waypoint, not the moved ones.
+            let [a, w, b] = [pts[c], pts[c + 1], pts[c + 2]].map(|j| &input.waypoints[j]);
+            let (mut shift, mut r_in, mut r_out) =
+                ([0.0; MAX_DOFS], [0.0; MAX_DOFS], [0.0; MAX_DOFS]);
+            for k in 0..dofs {
+                shift[k] = at[c + 1][k] - w[k];
+                r_in[k] = a[k] - w[k];
+                r_out[k] = b[k] - w[k];
             }
             let cr = Corner {
                 a0,
                 j0,
-                geom: CornerGeometry {
-                    g11,
-                    g12,
-                    g22,
-                    len_in: len[c],
-                    len_out: len[c + 1],
-                },
+                geom: CornerGeometry::new(
+                    &input.weights[..dofs],
+                    &e1[..dofs],
+                    &e2[..dofs],
+                    len[c],
+                    len[c + 1],
+                    &shift[..dofs],
+                    &r_in[..dofs],
+                    &r_out[..dofs],
+                ),
                 vcap: slim[c][0].min(slim[c + 1][0]),
             };
             corner[c] = cr;
@@ -965,7 +1096,7 @@ impl WaypointTrajectory {
                 REST
             };
             let e = dir[i];
-            let mut start = input.waypoints[pts[i]];
+            let mut start = at[i];
             for k in 0..dofs {
                 start[k] += from[0] * e[k];
             }
@@ -1007,7 +1138,7 @@ impl WaypointTrajectory {
             if i + 1 >= nseg {
                 continue;
             }
-            let corner_at = input.waypoints[pts[i + 1]];
+            let corner_at = at[i + 1];
             out.corner_speeds[i] = to[1];
             let piece = match turn[i] {
                 Turn::Blend(v) if corner[i].a0.is_finite() => {
