@@ -71,7 +71,7 @@ pub struct Program {
     pub steps: [Option<ValidStep>; MAX_STEPS],
     /// Number of steps.
     pub n_steps: usize,
-    /// Each move step's trajectory through its waypoints, by step index (about 360 KB each,
+    /// Each move step's trajectory through its waypoints, by step index (about 0.9 MB of pieces each,
     /// so the program lives in a preallocated box).
     moves: Box<[WaypointTrajectory]>,
     /// Scratch space for planning a move (it holds 256 waypoints of 10 joints).

@@ -2,10 +2,10 @@
 //! like planner output (5–40 waypoints, turns of 10°–120°), checked independently of the
 //! generator's own bookkeeping:
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
-//!   segment). The issue's target is ≤ 0.8×; with the world's δ = 0.002 it is NOT met (see
-//!   docs/otg.md): the assertion below is the measured regression bound (median ≤ 0.87,
-//!   max ≤ 0.92; measured 0.843 and 0.887), and the figures are printed. Every plan is at
-//!   most as long as stopping at every waypoint under its own (reserve-scaled) limits;
+//!   segment). The issue's target is ≤ 0.8×; with the world's δ = 0.002 the median meets
+//!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.8 and
+//!   max ≤ 0.88 (measured 0.788 and 0.859), and the figures are printed. Every plan is at
+//!   most as long as stopping at every waypoint;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
 //! - final state exact; brake at random times stays in the corridor and the limits, rests
@@ -301,10 +301,10 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         "duration ratio to stop-at-every-waypoint: median {med:.3}, max {max:.3}; \
          max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners"
     );
-    // Regression bound of the measured figures (median 0.843, max 0.887 with ramp corners;
-    // 0.922 and 1.000 with blends and stops only); the issue's 0.8 target is not met at this
-    // δ (docs/otg.md).
-    assert!(med <= 0.87 && max <= 0.92, "ratio median {med}, max {max}");
+    // The issue's 0.8 for the median (measured 0.788), and a regression bound for the
+    // largest (measured 0.859): 0.8 is not met on every polyline at this δ (docs/otg.md).
+    // Before: 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
+    assert!(med <= 0.8 && max <= 0.88, "ratio median {med}, max {max}");
 }
 
 /// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,

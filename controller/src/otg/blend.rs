@@ -20,11 +20,11 @@
 //! between the two segments, so its distance to the polyline is a 2-D problem once the
 //! weighted Gram matrix of `e1, e2` is known.
 
-use super::profile::{Profile, Pva};
+use super::profile::{Profile, Pva, cubic_peaks};
 use super::transfer::transfer;
 
 /// Number of samples over one blend for the deviation bound.
-pub const DEVIATION_SAMPLES: usize = 65;
+pub const DEVIATION_SAMPLES: usize = 33;
 
 /// One of the planner's segments at a corner, seen from its waypoint W: the segment is
 /// `W + t·r` for t in [0, 1], with the weighted inner products it needs.
@@ -117,65 +117,97 @@ pub fn fraction_profile(a_lim: f64, j_lim: f64) -> Profile {
     Profile::of_transfer(Pva::default(), &transfer(0.0, 0.0, 1.0, j_lim, a_lim))
 }
 
-/// Weighted distance of the point `C + x·e1 + y·e2` (in the corner's oblique coordinates)
-/// to the planner's two segments at the corner ([`CornerGeometry::refs`]). A distance to
-/// part of the polyline, so an upper bound of the distance to all of it.
+/// Weighted distances of the point `C + x·e1 + y·e2` (in the corner's oblique coordinates)
+/// to each of the planner's two segments at the corner ([`CornerGeometry::refs`]).
 #[inline]
-pub fn corner_distance(g: &CornerGeometry, x: f64, y: f64) -> f64 {
+fn ref_distances(g: &CornerGeometry, x: f64, y: f64) -> [f64; 2] {
     // q − W = σ + x e1 + y e2, and its squared norm.
     let qq = g.ss + x * x * g.g11 + y * y * g.g22 + 2.0 * (x * g.s1 + y * g.s2 + x * y * g.g12);
-    let mut best = f64::INFINITY;
-    for r in &g.refs {
+    g.refs.map(|r| {
         let qr = r.sr + x * r.e1r + y * r.e2r;
         let t = if r.rr > 0.0 {
             (qr / r.rr).clamp(0.0, 1.0)
         } else {
             0.0
         };
-        best = best.min(qq - 2.0 * t * qr + t * t * r.rr);
+        (qq - 2.0 * t * qr + t * t * r.rr).max(0.0).sqrt()
+    })
+}
+
+/// Weighted distance of the point `C + x·e1 + y·e2` to the planner's two segments at the
+/// corner: a distance to part of the polyline, so an upper bound of the distance to all of
+/// it.
+#[inline]
+pub fn corner_distance(g: &CornerGeometry, x: f64, y: f64) -> f64 {
+    let [d1, d2] = ref_distances(g, x, y);
+    d1.min(d2)
+}
+
+/// An upper bound of the weighted deviation of a corner piece sampled at `n ≥ 2` equally
+/// spaced times `h` apart, its oblique coordinates given by `at(i)`, whose weighted joint
+/// acceleration is at most `acc`.
+///
+/// Between two samples the position is within `acc·h²/8` of the chord between them (the
+/// interpolation error of a curve with bounded second derivative), and on the chord the
+/// distance to a segment, a convex function, is at most its linear interpolant between the
+/// two samples. The distance is 1-Lipschitz, so no point between the samples is farther
+/// from the nearer segment than the lower of the two interpolants at its largest, plus
+/// `acc·h²/8`: a second-order bound, far tighter than a Lipschitz margin proportional to
+/// the speed and h.
+fn sampled_bound(
+    g: &CornerGeometry,
+    n: usize,
+    h: f64,
+    acc: f64,
+    at: impl Fn(usize) -> (f64, f64),
+) -> f64 {
+    let gap = acc * h * h / 8.0;
+    let dist = |i: usize| {
+        let (x, y) = at(i);
+        ref_distances(g, x, y)
+    };
+    let mut prev = dist(0);
+    let mut worst = prev[0].min(prev[1]);
+    for i in 1..n {
+        let next = dist(i);
+        // On the chord each distance is below its linear interpolant, so their minimum is
+        // below the lower of the two interpolants, which peaks at an end or where they
+        // cross (where the nearer segment changes).
+        let [(f0, f1), (g0, g1)] = [(prev[0], next[0]), (prev[1], next[1])];
+        let mut ub = f0.min(g0).max(f1.min(g1));
+        let (df, dg) = (f1 - f0, g1 - g0);
+        if df != dg {
+            let l = (g0 - f0) / (df - dg);
+            if l > 0.0 && l < 1.0 {
+                ub = ub.max(f0 + l * df);
+            }
+        }
+        worst = worst.max(ub + gap);
+        prev = next;
     }
-    best.max(0.0).sqrt()
+    worst
 }
 
 /// An upper bound of the weighted corridor deviation of the blend with speed `v` and
 /// fraction profile `phi`.
 ///
 /// # Behavior
-/// Samples [`DEVIATION_SAMPLES`] equally spaced times over the blend and adds the Lipschitz
-/// margin `|u|_w,max · h/2`: the distance to a fixed set is 1-Lipschitz in the position, and
-/// the weighted speed during the blend is at most `v·max(|W e1|, |W e2|)` (a convex
-/// combination), so no point between two samples can be farther than this bound.
+/// [`DEVIATION_SAMPLES`] equally spaced times over the blend and the second-order gap of
+/// [`sampled_bound`]: the blend's joint acceleration is `v·φ'·(e2 − e1)`, so its weighted
+/// size is at most `v·max|φ'|·|W (e2 − e1)|`.
 pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
     let t_b = phi.duration();
     if v <= 0.0 || t_b <= 0.0 {
         return 0.0;
     }
     let h = t_b / (DEVIATION_SAMPLES - 1) as f64;
-    let mut worst: f64 = 0.0;
-    for i in 0..DEVIATION_SAMPLES {
+    let turn = (g.g11 + g.g22 - 2.0 * g.g12).max(0.0).sqrt();
+    let acc = v * phi.peaks()[1] * turn;
+    sampled_bound(g, DEVIATION_SAMPLES, h, acc, |i| {
         let tau = i as f64 * h;
         let r = phi.at(tau).p;
-        let x = v * (tau - r - 0.5 * t_b);
-        let y = v * r;
-        worst = worst.max(corner_distance(g, x.min(0.0), y.max(0.0)));
-    }
-    let speed = v * g.g11.max(g.g22).sqrt();
-    worst + speed * h * 0.5
-}
-
-/// The per-joint peaks `[|v|, |a|, |j|]` over `[0, dur]` of a motion with constant jerk `j`
-/// from velocity `v0` and acceleration `a0`: the velocity is a quadratic (largest at an end
-/// or where it turns), the acceleration linear, the jerk constant.
-pub fn cubic_peaks(v0: f64, a0: f64, j: f64, dur: f64) -> [f64; 3] {
-    let vel = |t: f64| v0 + t * (a0 + 0.5 * j * t);
-    let mut v = vel(0.0).abs().max(vel(dur).abs());
-    if j != 0.0 {
-        let t = -a0 / j;
-        if t > 0.0 && t < dur {
-            v = v.max(vel(t).abs());
-        }
-    }
-    [v, a0.abs().max((a0 + j * dur).abs()), j.abs()]
+        (v * (tau - r - 0.5 * t_b), v * r)
+    })
 }
 
 /// A corner whose incoming and outgoing motions overlap: the incoming segment's motion comes
@@ -264,10 +296,16 @@ impl OverlapCorner {
             (self.window - self.t_out).max(0.0),
         )
     }
+}
+
+impl TwoMotion for OverlapCorner {
+    fn window(&self) -> f64 {
+        self.window
+    }
 
     /// Distance before the corner, speed and signed acceleration along the incoming segment
     /// where the window starts.
-    pub fn tail(&self) -> [f64; 3] {
+    fn tail(&self) -> [f64; 3] {
         let (h, _) = self.holds();
         let (a, t) = (self.a_in, self.t_in);
         [
@@ -279,7 +317,7 @@ impl OverlapCorner {
 
     /// Distance after the corner, speed and acceleration along the outgoing segment where
     /// the window ends.
-    pub fn head(&self) -> [f64; 3] {
+    fn head(&self) -> [f64; 3] {
         let (_, h) = self.holds();
         let (a, t) = (self.a_out, self.t_out);
         [
@@ -291,7 +329,7 @@ impl OverlapCorner {
 
     /// The incoming motion over the window as a 1-D profile of the arc length from the
     /// window's start: hold, then the final ramp to rest.
-    pub fn incoming(&self) -> Profile {
+    fn incoming(&self) -> Profile {
         let [_, v, a] = self.tail();
         let mut p = Profile::new(Pva { p: 0.0, v, a });
         // Two pushes into an empty profile cannot exhaust its capacity.
@@ -302,27 +340,66 @@ impl OverlapCorner {
 
     /// The outgoing motion over the window as a 1-D profile of the arc length from the
     /// corner: the first ramp from rest, then the hold.
-    pub fn outgoing(&self) -> Profile {
+    fn outgoing(&self) -> Profile {
         let mut p = Profile::new(Pva::default());
         // Two pushes into an empty profile cannot exhaust its capacity.
         let _ = p.push(self.a_out / self.t_out, self.t_out);
         let _ = p.push(0.0, self.holds().1);
         p
     }
+}
 
-    /// The window split where either motion changes its jerk: up to three phases, returned
-    /// with their number.
-    pub fn phases(&self) -> ([OverlapPhase; 3], usize) {
+/// Most phases of a two-motion corner. Both kinds break at three times at most: an
+/// [`OverlapCorner`] where the incoming ramp starts, where the outgoing ramp ends and at the
+/// window's end; an [`AccelBlend`] where g' reaches its peak, where it leaves it and at the
+/// end (X and Y change their jerks together).
+pub const MAX_PHASES: usize = 3;
+
+/// A corner piece made of two 1-D motions over one window: the incoming segment's arc
+/// length X (from the window's start; it comes to rest on the corner) along e1 and the
+/// outgoing segment's Y (from rest on the corner) along e2. Relative to the corner the
+/// position is `(X − tail)·e1 + Y·e2`. Both are piecewise constant-jerk, so the phases
+/// between their breaks are exact pieces of the trajectory, with exact per-joint peaks.
+pub trait TwoMotion {
+    /// Window duration.
+    fn window(&self) -> f64;
+    /// Distance before the corner, speed and signed acceleration along the incoming
+    /// segment where the window starts.
+    fn tail(&self) -> [f64; 3];
+    /// Distance after the corner, speed and acceleration along the outgoing segment where
+    /// the window ends.
+    fn head(&self) -> [f64; 3];
+    /// The incoming motion X over the window, from arc length 0 at the window's start.
+    fn incoming(&self) -> Profile;
+    /// The outgoing motion Y over the window, from rest at arc length 0 on the corner.
+    fn outgoing(&self) -> Profile;
+
+    /// The window split where either motion changes its jerk, with the number of phases.
+    fn phases(&self) -> ([OverlapPhase; MAX_PHASES], usize) {
         let (inc, out) = (self.incoming(), self.outgoing());
-        let (h_in, _) = self.holds();
-        let (b1, b2) = (h_in.min(self.t_out), h_in.max(self.t_out));
-        let mut phases = [OverlapPhase::default(); 3];
+        let w = self.window();
+        let mut cuts = [w; 2 * MAX_PHASES];
+        let mut nc = 0;
+        for p in [&inc, &out] {
+            for i in 0..p.len() {
+                if let Some((t0, d, _, _)) = p.segment(i)
+                    && nc < cuts.len()
+                {
+                    cuts[nc] = (t0 + d).min(w);
+                    nc += 1;
+                }
+            }
+        }
+        cuts[..nc].sort_by(f64::total_cmp);
+        let mut phases = [OverlapPhase::default(); MAX_PHASES];
         let mut n = 0;
         let mut t0 = 0.0;
-        for t1 in [b1, b2, self.window] {
-            let t1 = t1.min(self.window);
-            // Phases shorter than rounding are merged into the next.
-            if t1 - t0 <= 1e-12 * self.window {
+        for (i, &cut) in cuts[..nc].iter().enumerate() {
+            // Phases shorter than rounding are merged into the next; the last one ends
+            // the window.
+            let last = i + 1 == nc || n + 1 == MAX_PHASES;
+            let t1 = if last { w } else { cut };
+            if t1 - t0 <= 1e-12 * w && !(last && n == 0) {
                 continue;
             }
             let mid = 0.5 * (t0 + t1);
@@ -336,13 +413,16 @@ impl OverlapCorner {
             };
             n += 1;
             t0 = t1;
+            if last {
+                break;
+            }
         }
         (phases, n)
     }
 
     /// The largest `[|v|, |a|, |j|]` over the window of a joint whose unit-direction
     /// components are `e1k`, `e2k` (exact, per phase).
-    pub fn joint_peaks(&self, e1k: f64, e2k: f64) -> [f64; 3] {
+    fn joint_peaks(&self, e1k: f64, e2k: f64) -> [f64; 3] {
         let (phases, n) = self.phases();
         let mut out = [0.0f64; 3];
         for ph in &phases[..n] {
@@ -359,34 +439,123 @@ impl OverlapCorner {
         out
     }
 
-    /// An upper bound of the weighted corridor deviation over the window.
-    ///
-    /// # Behavior
-    /// The planar distance at [`DEVIATION_SAMPLES`] equally spaced times. Between two
-    /// samples `h` apart the weighted speed is at most `s = |X'|·|W e1| + |Y'|·|W e2|` with
-    /// the incoming speed at the earlier sample (it only falls) and the outgoing at the
-    /// later (it only rises), and the distance is 1-Lipschitz, so no point between samples
-    /// with distances `d0`, `d1` is farther than `(d0 + d1 + s·h)/2`.
-    pub fn deviation_bound(&self, g: &CornerGeometry) -> f64 {
+    /// An upper bound of the weighted corridor deviation over the window:
+    /// [`DEVIATION_SAMPLES`] equally spaced times and the second-order gap of
+    /// [`sampled_bound`], with the weighted joint acceleration bounded by
+    /// `max|X''|·|W e1| + max|Y''|·|W e2|`.
+    fn deviation_bound(&self, g: &CornerGeometry) -> f64 {
         let (inc, out) = (self.incoming(), self.outgoing());
         let tail = self.tail()[0];
-        let h = self.window / (DEVIATION_SAMPLES - 1) as f64;
-        let (w1, w2) = (g.g11.sqrt(), g.g22.sqrt());
-        let sample = |i: usize| {
+        let h = self.window() / (DEVIATION_SAMPLES - 1) as f64;
+        let acc = inc.peaks()[1] * g.g11.sqrt() + out.peaks()[1] * g.g22.sqrt();
+        sampled_bound(g, DEVIATION_SAMPLES, h, acc, |i| {
             let tau = i as f64 * h;
-            let (x, y) = (inc.at(tau), out.at(tau));
-            let d = corner_distance(g, (x.p - tail).min(0.0), y.p.max(0.0));
-            (d, x.v.abs(), y.v.abs())
-        };
-        let mut prev = sample(0);
-        let mut worst = prev.0;
-        for i in 1..DEVIATION_SAMPLES {
-            let next = sample(i);
-            let speed = prev.1 * w1 + next.2 * w2;
-            worst = worst.max(0.5 * (prev.0 + next.0 + speed * h));
-            prev = next;
+            (inc.at(tau).p - tail, out.at(tau).p)
+        })
+    }
+}
+
+/// An *accelerating blend*: the joint velocity turns from `e1` to `e2` while the path speed
+/// changes at the constant rate `a` (either sign), so the line pieces on either side keep
+/// their acceleration instead of ramping it to zero as a blend's must.
+///
+/// # Behavior
+/// The joint velocity is `c(τ)·e1 + g(τ)·(e2 − e1)`, with the common speed `c = v0 + a·τ`
+/// and the turned speed g, which rises from 0 (with g' = 0) to `c(T)` (with g' = a) with
+/// the time-optimal trapezoid of g' (jerk +J, hold at the peak, −J). In the oblique
+/// coordinates `X' = c − g` and `Y' = g`. Per joint the acceleration is
+/// `a·e1_k + g'·Δe_k`, linear in g' (within amax when it is at both ends of g's range,
+/// [`AccelBlend::turn_range`]), and the jerk `g''·Δe_k`. With a = 0 it is a blend at v0.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AccelBlend {
+    /// Speed along the incoming segment where the window starts (≥ 0).
+    pub v0: f64,
+    /// Rate of change of the path speed through the corner.
+    pub a: f64,
+    /// Peak of g'.
+    pub peak: f64,
+    /// |g''| on its ramps.
+    pub jerk: f64,
+    /// How long g' holds its peak.
+    pub hold: f64,
+}
+
+impl AccelBlend {
+    /// The accelerating blend entered at speed `v0` with rate `a`, under g' ≤ `g_acc` and
+    /// |g''| ≤ `g_jerk`, or `None` when g cannot end at the common speed with slope `a`
+    /// (the common speed would fall below zero first).
+    pub fn new(v0: f64, a: f64, g_acc: f64, g_jerk: f64) -> Option<AccelBlend> {
+        if !(v0 >= 0.0 && g_acc > a.max(0.0) && g_jerk > 0.0 && g_jerk.is_finite()) {
+            return None;
         }
-        worst
+        let j = g_jerk;
+        // With the peak P, a hold h and the ramps P/J and (P − a)/J, g(T) = c(T) gives
+        // h·(P − a) = v0 − ((P − a)² − a²/2)/J.
+        let hold_at = |p: f64| (v0 - ((p - a) * (p - a) - 0.5 * a * a) / j) / (p - a);
+        let (peak, hold) = if hold_at(g_acc) >= 0.0 {
+            (g_acc, hold_at(g_acc))
+        } else {
+            (a + (j * v0 + 0.5 * a * a).max(0.0).sqrt(), 0.0)
+        };
+        let b = AccelBlend {
+            v0,
+            a,
+            peak,
+            jerk: j,
+            hold,
+        };
+        let w = b.window();
+        (peak >= 0.0 && peak > a && w > 0.0 && w.is_finite() && v0 + a * w >= 0.0).then_some(b)
+    }
+
+    /// The turned speed g as a profile (position ∫g, velocity g, acceleration g').
+    fn turned(&self) -> Profile {
+        let mut p = Profile::new(Pva::default());
+        // Three pushes into an empty profile cannot exhaust its capacity.
+        let _ = p.push(self.jerk, self.peak / self.jerk);
+        let _ = p.push(0.0, self.hold);
+        let _ = p.push(-self.jerk, (self.peak - self.a) / self.jerk);
+        p
+    }
+
+    /// The range of g' over the window: from min(0, a) to the peak.
+    pub fn turn_range(&self) -> (f64, f64) {
+        (self.a.min(0.0), self.peak)
+    }
+}
+
+impl TwoMotion for AccelBlend {
+    fn window(&self) -> f64 {
+        (2.0 * self.peak - self.a) / self.jerk + self.hold
+    }
+
+    fn tail(&self) -> [f64; 3] {
+        let t = self.window();
+        let d = self.v0 * t + 0.5 * self.a * t * t - self.turned().last().p;
+        [d, self.v0, self.a]
+    }
+
+    fn head(&self) -> [f64; 3] {
+        let t = self.window();
+        [self.turned().last().p, self.v0 + self.a * t, self.a]
+    }
+
+    fn incoming(&self) -> Profile {
+        // X'' = a − g', so X''' = −g''.
+        let mut p = Profile::new(Pva {
+            p: 0.0,
+            v: self.v0,
+            a: self.a,
+        });
+        // Three pushes into an empty profile cannot exhaust its capacity.
+        let _ = p.push(-self.jerk, self.peak / self.jerk);
+        let _ = p.push(0.0, self.hold);
+        let _ = p.push(self.jerk, (self.peak - self.a) / self.jerk);
+        p
+    }
+
+    fn outgoing(&self) -> Profile {
+        self.turned()
     }
 }
 
@@ -445,51 +614,82 @@ mod tests {
         assert!((corner_distance(&g, -0.5, 0.0) - 0.1).abs() < 1e-15);
     }
 
-    /// A ramp corner and a staggered one with unequal ramps.
-    fn overlap_corners() -> [OverlapCorner; 2] {
-        [
-            OverlapCorner::ramp(2.5, 3.0, 0.25),
-            OverlapCorner::staggered(2.0, 1.5, 0.3, 0.2),
-        ]
+    /// A ramp corner, a staggered one with unequal ramps, and accelerating blends (speeding
+    /// up with a hold at the peak of g', slowing down without).
+    fn two_motion_corners() -> Vec<Box<dyn TwoMotion>> {
+        let mut out: Vec<Box<dyn TwoMotion>> = vec![
+            Box::new(OverlapCorner::ramp(2.5, 3.0, 0.25)),
+            Box::new(OverlapCorner::staggered(2.0, 1.5, 0.3, 0.2)),
+        ];
+        let speeding = AccelBlend::new(0.3, 0.8, 2.0, 20.0).unwrap();
+        assert!(speeding.hold > 0.0);
+        let slowing = AccelBlend::new(0.4, -0.6, 5.0, 15.0).unwrap();
+        assert!(slowing.hold == 0.0);
+        out.push(Box::new(speeding));
+        out.push(Box::new(slowing));
+        out
     }
 
     #[test]
-    fn an_overlap_corner_meets_its_line_pieces_in_their_end_states() {
-        for r in overlap_corners() {
+    fn a_two_motion_corner_meets_its_line_pieces_in_their_end_states() {
+        for r in two_motion_corners() {
+            let (inc, out) = (r.incoming(), r.outgoing());
             // Incoming: from the tail state to rest, exactly the tail's distance on.
-            let end = r.incoming().last();
-            let [d_in, _, _] = r.tail();
-            assert!((end.p - d_in).abs() < 1e-15 && end.v.abs() < 1e-15 && end.a.abs() < 1e-15);
+            let [d_in, v_in, a_in] = r.tail();
+            let (s, e) = (inc.first(), inc.last());
+            assert!(s.v == v_in && s.a == a_in);
+            assert!((e.p - d_in).abs() < 1e-14 && e.v.abs() < 1e-14 && e.a.abs() < 1e-12);
             // Outgoing: from rest to the head state, over the same window.
-            let out = r.outgoing();
             let head = r.head();
-            assert!((out.duration() - r.window).abs() < 1e-15);
-            assert!((r.incoming().duration() - r.window).abs() < 1e-15);
+            assert!((out.duration() - r.window()).abs() < 1e-14);
+            assert!((inc.duration() - r.window()).abs() < 1e-14);
             let e = out.last();
-            assert!((e.p - head[0]).abs() < 1e-15);
-            assert!((e.v - head[1]).abs() < 1e-15 && (e.a - head[2]).abs() < 1e-15);
+            assert!((e.p - head[0]).abs() < 1e-14);
+            assert!((e.v - head[1]).abs() < 1e-14 && (e.a - head[2]).abs() < 1e-12);
             // The phases tile the window, in the two motions' states.
             let (ph, n) = r.phases();
-            assert_eq!(n, if r.window == r.t_in { 1 } else { 2 });
+            assert!((1..=MAX_PHASES).contains(&n));
             let mut t = 0.0;
             for p in &ph[..n] {
                 assert!((p.t0 - t).abs() < 1e-15);
-                assert_eq!(p.inc, r.incoming().at(p.t0));
+                assert_eq!(p.inc, inc.at(p.t0));
                 assert_eq!(p.out, out.at(p.t0));
+                // Constant jerk over the phase.
+                for f in [0.01, 0.5, 0.99] {
+                    assert_eq!(inc.jerk_at(p.t0 + f * p.dur), p.inc_jerk);
+                    assert_eq!(out.jerk_at(p.t0 + f * p.dur), p.out_jerk);
+                }
                 t += p.dur;
             }
-            assert!((t - r.window).abs() < 1e-15);
+            assert!((t - r.window()).abs() < 1e-15);
         }
     }
 
     #[test]
-    fn an_overlap_corners_peaks_and_deviation_bound_cover_dense_samples() {
+    fn an_accelerating_blend_turns_the_velocity_at_a_constant_rate_of_speed() {
+        let b = AccelBlend::new(0.3, 0.8, 2.0, 20.0).unwrap();
+        let (inc, out) = (b.incoming(), b.outgoing());
+        for i in 0..=100 {
+            let t = b.window() * i as f64 / 100.0;
+            // X' + Y' is the common speed, X'' + Y'' its rate.
+            let (x, y) = (inc.at(t), out.at(t));
+            assert!((x.v + y.v - (0.3 + 0.8 * t)).abs() < 1e-12);
+            assert!((x.a + y.a - 0.8).abs() < 1e-12);
+        }
+        let (lo, hi) = b.turn_range();
+        assert!(lo == 0.0 && hi == 2.0);
+        // Slowing down so much that the speed would reach zero first: none.
+        assert!(AccelBlend::new(0.01, -3.0, 5.0, 15.0).is_none());
+    }
+
+    #[test]
+    fn a_two_motion_corners_peaks_and_deviation_bound_cover_dense_samples() {
         // 60° turn, unit weights, unit segments.
         let g = unshifted(&[1.0, 0.0], &[0.5, 0.75f64.sqrt()]);
-        for r in overlap_corners() {
+        for r in two_motion_corners() {
             let (inc, out) = (r.incoming(), r.outgoing());
             let n = 20_000;
-            let at = |i: usize| r.window * i as f64 / n as f64;
+            let at = |i: usize| r.window() * i as f64 / n as f64;
             for (e1k, e2k) in [(0.6, 0.5), (-0.5, 0.7), (0.3, -0.9), (0.0, 1.0)] {
                 let peak = r.joint_peaks(e1k, e2k);
                 let mut seen = [0.0f64; 2];
@@ -502,7 +702,8 @@ mod tests {
                     seen = [seen[0].max(v), seen[1].max(a)];
                 }
                 assert!(seen[0] >= peak[0] * (1.0 - 1e-6), "{e1k} {e2k}: v peak");
-                assert!(seen[1] >= peak[1] * (1.0 - 1e-6), "{e1k} {e2k}: a peak");
+                // The acceleration peaks at a kink, where a sample may miss it by j·h.
+                assert!(seen[1] >= peak[1] * (1.0 - 1e-4), "{e1k} {e2k}: a peak");
             }
             let bound = r.deviation_bound(&g);
             let mut worst: f64 = 0.0;
@@ -513,10 +714,10 @@ mod tests {
                 worst = worst.max(corner_distance(&g, x, y));
             }
             assert!(worst > 0.0 && worst <= bound, "{worst} > {bound}");
-            // The bound is tight to within half its largest Lipschitz step.
-            let h = r.window / (DEVIATION_SAMPLES - 1) as f64;
-            let margin = 0.5 * (r.tail()[1] + r.head()[1]) * h;
-            assert!(bound <= worst + margin, "{bound} vs {worst} + {margin}");
+            // The bound is second order: within the gap of its sample spacing.
+            let h = r.window() / (DEVIATION_SAMPLES - 1) as f64;
+            let acc = inc.peaks()[1] + out.peaks()[1];
+            assert!(bound <= worst + acc * h * h, "{bound} vs {worst}");
         }
     }
 }

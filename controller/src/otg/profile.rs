@@ -34,6 +34,21 @@ impl Pva {
     }
 }
 
+/// The peaks `[|v|, |a|, |j|]` over `[0, dur]` of a motion with constant jerk `j` from
+/// velocity `v0` and acceleration `a0`: the velocity is a quadratic (largest at an end or
+/// where it turns), the acceleration linear, the jerk constant.
+pub fn cubic_peaks(v0: f64, a0: f64, j: f64, dur: f64) -> [f64; 3] {
+    let vel = |t: f64| v0 + t * (a0 + 0.5 * j * t);
+    let mut v = vel(0.0).abs().max(vel(dur).abs());
+    if j != 0.0 {
+        let t = -a0 / j;
+        if t > 0.0 && t < dur {
+            v = v.max(vel(t).abs());
+        }
+    }
+    [v, a0.abs().max((a0 + j * dur).abs()), j.abs()]
+}
+
 /// A joint trajectory made of constant-jerk segments, extended after its end with the
 /// constant final acceleration (as Ruckig does).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,6 +151,21 @@ impl Profile {
     #[inline]
     pub fn last(&self) -> Pva {
         self.last
+    }
+
+    /// The largest `[|v|, |a|, |j|]` over the profile's duration (its start state when it
+    /// has no segments).
+    pub fn peaks(&self) -> [f64; 3] {
+        let mut out = [self.first.v.abs(), self.first.a.abs(), 0.0];
+        for i in 0..self.n {
+            if let Some((_, d, j, s)) = self.segment(i) {
+                let pk = cubic_peaks(s.v, s.a, j, d);
+                for m in 0..3 {
+                    out[m] = out[m].max(pk[m]);
+                }
+            }
+        }
+        out
     }
 
     /// Segment `i` as (start time, duration, jerk, start state).

@@ -55,43 +55,55 @@
 //! measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
 
-use super::blend::{CornerGeometry, OverlapCorner, cubic_peaks, deviation_bound, fraction_profile};
-use super::profile::{Profile, Pva};
+use super::blend::{
+    AccelBlend, CornerGeometry, MAX_PHASES, OverlapCorner, TwoMotion, deviation_bound,
+    fraction_profile,
+};
+use super::profile::{Profile, Pva, cubic_peaks};
 use super::sync::{Trajectory, calculate};
 use super::types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError};
 
 /// Capacity of a waypoint sequence.
 pub const MAX_WAYPOINTS: usize = 256;
-/// Capacity of pieces: one line per segment and one blend per interior waypoint.
-pub const MAX_PIECES: usize = 2 * MAX_WAYPOINTS;
+/// Capacity of pieces: one line per segment and up to [`MAX_PHASES`] corner pieces per
+/// interior waypoint.
+pub const MAX_PIECES: usize = (1 + MAX_PHASES) * MAX_WAYPOINTS;
 
-/// Bisection steps for a corner speed (relative resolution 2^-40).
-const SPEED_BISECTIONS: usize = 40;
+/// Bisection steps for a corner speed (relative resolution 2^-24).
+const SPEED_BISECTIONS: usize = 24;
 /// Factor by which a corner speed shrinks while a segment is too short for its line piece.
 const SHRINK: f64 = 0.97;
 /// Passes of the shrinking loop before the remaining offending corners are set to rest.
 const SHRINK_PASSES: usize = 400;
 /// Candidate corner speeds besides the shrunk one, as fractions of the largest the corner
 /// allows; the last is rest.
-const FRACTIONS: [f64; BLENDS - 1] = [1.0, 0.7, 0.0];
+const FRACTIONS: [f64; BLENDS - 1] = [0.7, 0.0];
 /// Number of blend (and rest) candidates per corner.
-const BLENDS: usize = 4;
+const BLENDS: usize = 3;
 /// Overlap-corner candidates: a shape and a fraction of the largest acceleration fraction
 /// at which that shape fits (found by bisection once per shape; equal shapes are adjacent).
 const OVERLAPS: [(Shape, f64); NOVERLAPS] = [
     (Shape::Ramp, 1.0),
     (Shape::Ramp, 0.75),
-    (Shape::Ramp, 0.5),
     (Shape::Staggered(1.0), 1.0),
     (Shape::Staggered(1.0), 0.7),
-    (Shape::Staggered(2.0), 1.0),
 ];
 /// Number of overlap-corner candidates per corner.
-const NOVERLAPS: usize = 6;
+const NOVERLAPS: usize = 4;
 /// Bisection steps for the largest acceleration fraction of an overlap corner.
-const OVERLAP_BISECTIONS: usize = 30;
+const OVERLAP_BISECTIONS: usize = 20;
+/// Accelerating-blend candidates: the path acceleration through the corner as a fraction
+/// of the smaller scalar acceleration of the two segments (either sign), each at the largest
+/// entry speed that fits.
+const ACCELS: [f64; NACCELS] = [0.25, -0.25];
+/// Number of accelerating-blend candidates per corner.
+const NACCELS: usize = 2;
+/// Entry speeds tried, from the top, before the bisection for an accelerating blend's
+/// largest (its feasible speeds are an interval: a decelerating one needs enough speed to
+/// end moving).
+const ACCEL_SCAN: usize = 8;
 /// Number of candidates per corner.
-const CANDIDATES: usize = BLENDS + NOVERLAPS;
+const CANDIDATES: usize = BLENDS + NOVERLAPS + NACCELS;
 /// How far the segments next to a corner are moved outward at the corner, as a fraction of
 /// δ ([`moved`]), and the most the corner itself may move.
 const MOVE: f64 = 0.6;
@@ -227,13 +239,16 @@ impl Default for Piece {
     }
 }
 
-/// A trajectory through waypoints (fixed capacity, about 360 KB: keep it in a `Box` or a
-/// static when the stack is small).
+/// A trajectory through waypoints, of fixed capacity: `Default` allocates its pieces once
+/// (about 0.9 MB on the heap; the struct itself is a few KB), and [`Self::plan`] reuses
+/// them without allocating. Cloning allocates.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WaypointTrajectory {
     dofs: usize,
     n: usize,
-    pieces: [Piece; MAX_PIECES],
+    /// [`MAX_PIECES`] pieces, allocated once by `Default` (about 0.9 MB, too large for a
+    /// thread's stack); planning reuses them.
+    pieces: Box<[Piece]>,
     duration: f64,
     end: Joints,
     max_deviation: f64,
@@ -256,7 +271,7 @@ impl Default for WaypointTrajectory {
         WaypointTrajectory {
             dofs: 0,
             n: 0,
-            pieces: [Piece::default(); MAX_PIECES],
+            pieces: vec![Piece::default(); MAX_PIECES].into_boxed_slice(),
             duration: 0.0,
             end: [0.0; MAX_DOFS],
             max_deviation: 0.0,
@@ -352,6 +367,8 @@ enum Turn {
     Blend(f64),
     /// An overlap corner (ramp or staggered).
     Overlap(OverlapCorner),
+    /// An accelerating blend.
+    Accel(AccelBlend),
 }
 
 impl Turn {
@@ -400,6 +417,7 @@ impl ChainInput<'_> {
             Turn::Stop => REST,
             Turn::Blend(v) => [self.corner[c].half_length(*v), *v, 0.0],
             Turn::Overlap(r) => r.tail(),
+            Turn::Accel(b) => b.tail(),
         }
     }
 
@@ -410,6 +428,7 @@ impl ChainInput<'_> {
             Turn::Stop => REST,
             Turn::Blend(v) => [self.corner[c].half_length(*v), *v, 0.0],
             Turn::Overlap(r) => r.head(),
+            Turn::Accel(b) => b.head(),
         }
     }
 
@@ -419,6 +438,7 @@ impl ChainInput<'_> {
             Turn::Stop => 0.0,
             Turn::Blend(v) => self.corner[c].blend_time(*v),
             Turn::Overlap(r) => r.window,
+            Turn::Accel(b) => b.window(),
         }
     }
 
@@ -477,6 +497,30 @@ impl ChainInput<'_> {
         Ok((lo >= -tol && hi <= rem + tol).then_some(prof))
     }
 
+    /// A lower bound of [`Self::line_time`]: the quickest motion over the same distance
+    /// between the same speeds with the acceleration limited but the jerk not (any
+    /// jerk-limited profile is one of those), shrunk by 1e-9 against rounding. Zero where
+    /// the speed change does not fit (the line piece is then checked in full).
+    fn line_lower_bound(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> f64 {
+        let rem = self.len[i] - from[0] - to[0];
+        let [vmax, amax, _] = self.limits(i, from, to);
+        let (va, vb) = (from[1], to[1]);
+        if rem <= 0.0 || amax <= 0.0 || !amax.is_finite() {
+            return 0.0;
+        }
+        let peak = (amax * rem + 0.5 * (va * va + vb * vb)).sqrt();
+        if peak < va.max(vb) {
+            return 0.0;
+        }
+        let t = if peak <= vmax {
+            (2.0 * peak - va - vb) / amax
+        } else {
+            let ramps = (2.0 * vmax * vmax - va * va - vb * vb) / (2.0 * amax);
+            (2.0 * vmax - va - vb) / amax + (rem - ramps) / vmax
+        };
+        t.max(0.0) * (1.0 - 1e-9)
+    }
+
     /// Duration of segment `i`'s line piece, infinite when infeasible.
     fn line_time(
         &self,
@@ -518,14 +562,24 @@ impl ChainInput<'_> {
                     best[0][m] = self.line_time(0, &REST, &tail, one)? + window;
                     continue;
                 }
-                for p in 0..CANDIDATES {
+                // The best predecessor so far first, so that the lower bound prunes most
+                // of the others; ties go to the lowest index, as in plain order.
+                let first = (0..CANDIDATES)
+                    .min_by(|&a, &b| best[c - 1][a].total_cmp(&best[c - 1][b]))
+                    .unwrap_or(0);
+                for p in core::iter::once(first).chain((0..CANDIDATES).filter(|&p| p != first)) {
                     let prev = best[c - 1][p];
                     if !prev.is_finite() {
                         continue;
                     }
                     let head = self.head(c - 1, &cand[c - 1][p]);
+                    let better =
+                        |t: f64| t < best[c][m] || (t == best[c][m] && p < from[c][m] as usize);
+                    if !better(prev + self.line_lower_bound(c, &head, &tail) + window) {
+                        continue;
+                    }
                     let total = prev + self.line_time(c, &head, &tail, one)? + window;
-                    if total < best[c][m] {
+                    if better(total) {
                         best[c][m] = total;
                         from[c][m] = p as u8;
                     }
@@ -806,8 +860,26 @@ fn overlap_corner(
             OverlapCorner::staggered(a_in, a_out, m * a_in / lin[2], m * a_out / lout[2])
         }
     };
+    two_motion_fits(input, e1, e2, lin, lout, geom, &r).then_some(r)
+}
+
+/// Whether the two-motion corner `r` between unit directions `e1`, `e2` (scalar limits
+/// `lin`, `lout`, with the reserve) keeps every joint within its limits, stays in the
+/// corridor and takes at most half of either segment, and whether its line pieces can end
+/// and start in its window's states.
+fn two_motion_fits(
+    input: &WaypointInput,
+    e1: &Joints,
+    e2: &Joints,
+    lin: &[f64; 3],
+    lout: &[f64; 3],
+    geom: &CornerGeometry,
+    r: &impl TwoMotion,
+) -> bool {
+    let alpha = 1.0 - input.brake_reserve;
+    let l = &input.limits;
     // A line piece can only end (start) in the window's state if the speed it had before
-    // (will have after) the ramp stays within its limit: v + a²/(2j) ≤ vmax.
+    // (will have after) the acceleration ramp stays within its limit: v + a²/(2j) ≤ vmax.
     let reachable = |end: [f64; 3], l: &[f64; 3]| end[1] + end[2] * end[2] / (2.0 * l[2]) <= l[0];
     let within = |k: usize| {
         let [v, a, j] = r.joint_peaks(e1[k], e2[k]);
@@ -816,15 +888,45 @@ fn overlap_corner(
             && a <= alpha * l.max_acceleration[k] * tol
             && j <= alpha * l.max_jerk[k] * tol
     };
-    let fits = r.window.is_finite()
-        && r.t_in > 0.0
-        && r.t_out > 0.0
-        && reachable(r.tail(), lin)
-        && reachable(r.head(), lout)
-        && r.tail()[0] <= 0.5 * geom.len_in
-        && r.head()[0] <= 0.5 * geom.len_out
-        && (0..input.dofs).all(within);
-    (fits && r.deviation_bound(geom) <= input.delta).then_some(r)
+    let (tail, head) = (r.tail(), r.head());
+    r.window().is_finite()
+        && r.window() > 0.0
+        && reachable(tail, lin)
+        && reachable(head, lout)
+        && tail[0] >= 0.0
+        && head[0] >= 0.0
+        && tail[0] <= 0.5 * geom.len_in
+        && head[0] <= 0.5 * geom.len_out
+        && (0..input.dofs).all(within)
+        && r.deviation_bound(geom) <= input.delta
+}
+
+/// The accelerating blend at corner `c` entered at speed `v0` with path acceleration `a`,
+/// with g' and g'' as large as every joint allows ([`AccelBlend`]), or `None` when it does
+/// not fit ([`two_motion_fits`]).
+fn accel_blend(
+    input: &WaypointInput,
+    dir: &[Joints; MAX_WAYPOINTS],
+    slim: &[[f64; 3]; MAX_WAYPOINTS],
+    geom: &CornerGeometry,
+    c: usize,
+    v0: f64,
+    a: f64,
+) -> Option<AccelBlend> {
+    let alpha = 1.0 - input.brake_reserve;
+    let l = &input.limits;
+    let (e1, e2) = (&dir[c], &dir[c + 1]);
+    let (mut g_acc, mut g_jerk) = (f64::INFINITY, f64::INFINITY);
+    for k in 0..input.dofs {
+        let de = e2[k] - e1[k];
+        if de != 0.0 {
+            // a·e1_k + g'·Δe_k within ±amax_k at the peak of g'.
+            g_acc = g_acc.min((alpha * l.max_acceleration[k] - de.signum() * a * e1[k]) / de.abs());
+            g_jerk = g_jerk.min(alpha * l.max_jerk[k] / de.abs());
+        }
+    }
+    let b = AccelBlend::new(v0, a, g_acc, g_jerk)?;
+    two_motion_fits(input, e1, e2, &slim[c], &slim[c + 1], geom, &b).then_some(b)
 }
 
 /// The largest fraction in [0, 1] for which `fits` holds: 1, or the bisection's lower end
@@ -845,6 +947,30 @@ fn largest_fraction(fits: impl Fn(f64) -> bool) -> f64 {
     lo
 }
 
+/// The largest speed in (0, `vcap`] for which `fits` holds, when one of [`ACCEL_SCAN`]
+/// equally spaced speeds from the top does: then refined by bisection toward the next one
+/// above.
+fn largest_speed(vcap: f64, fits: impl Fn(f64) -> bool) -> Option<f64> {
+    if !(vcap.is_finite() && vcap > 0.0) {
+        return None;
+    }
+    let step = vcap / ACCEL_SCAN as f64;
+    let k = (1..=ACCEL_SCAN).rev().find(|&k| fits(k as f64 * step))?;
+    let (mut lo, mut hi) = (k as f64 * step, ((k + 1) as f64 * step).min(vcap));
+    if k == ACCEL_SCAN {
+        return Some(lo);
+    }
+    for _ in 0..OVERLAP_BISECTIONS / 2 {
+        let mid = 0.5 * (lo + hi);
+        if fits(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo)
+}
+
 /// Adds to `out` the per-joint peaks of |v|, |a|, |j| of overlap-corner phase `p` over its
 /// times `[ta, tb]`: both of its motions have constant jerk ([`cubic_peaks`]).
 fn phase_peaks(p: &Piece, dofs: usize, ta: f64, tb: f64, out: &mut [Joints; 3]) {
@@ -862,26 +988,6 @@ fn phase_peaks(p: &Piece, dofs: usize, ta: f64, tb: f64, out: &mut [Joints; 3]) 
             out[m][k] = out[m][k].max(pk[m]);
         }
     }
-}
-
-/// Largest |v|, |a|, |j| of a 1-D profile over its duration.
-fn profile_peaks(p: &Profile) -> [f64; 3] {
-    let mut out = [p.first().v.abs(), p.first().a.abs(), 0.0];
-    for i in 0..p.len() {
-        if let Some((_, d, j, s)) = p.segment(i) {
-            let e = s.advance(j, d);
-            out[0] = out[0].max(e.v.abs());
-            out[1] = out[1].max(s.a.abs()).max(e.a.abs());
-            out[2] = out[2].max(j.abs());
-            if j != 0.0 {
-                let t = -s.a / j;
-                if t > 0.0 && t < d {
-                    out[0] = out[0].max(s.advance(j, t).v.abs());
-                }
-            }
-        }
-    }
-    out
 }
 
 impl WaypointTrajectory {
@@ -1079,6 +1185,14 @@ impl WaypointTrajectory {
                 }
                 cand[c][BLENDS + m] = ov(f * top.1).map_or(Turn::Stop, Turn::Overlap);
             }
+            let a_lim = slim[c][1].min(slim[c + 1][1]);
+            for (m, f) in ACCELS.iter().enumerate() {
+                let ab = |v: f64| accel_blend(input, &dir, &slim, &corner[c].geom, c, v, f * a_lim);
+                cand[c][BLENDS + NOVERLAPS + m] =
+                    largest_speed(corner[c].vcap, |v| ab(v).is_some())
+                        .and_then(ab)
+                        .map_or(Turn::Stop, Turn::Accel);
+            }
         }
         let mut turn = [Turn::Stop; MAX_WAYPOINTS];
         chain.choose(&cand, &mut turn, &mut one)?;
@@ -1108,7 +1222,7 @@ impl WaypointTrajectory {
                     what: "line piece leaves its segment",
                 })?;
             let full = from == REST && to == REST;
-            let pk = profile_peaks(&prof);
+            let pk = prof.peaks();
             for k in 0..dofs {
                 for m in 0..3 {
                     let x = pk[m] * e[k].abs();
@@ -1146,7 +1260,7 @@ impl WaypointTrajectory {
                     let mut bstart = corner_at;
                     let mut lin = [0.0; MAX_DOFS];
                     let mut d = [0.0; MAX_DOFS];
-                    let pp = profile_peaks(&phi);
+                    let pp = phi.peaks();
                     for k in 0..dofs {
                         bstart[k] -= to[0] * e[k];
                         lin[k] = v * e[k];
@@ -1165,38 +1279,13 @@ impl WaypointTrajectory {
                     }
                 }
                 Turn::Overlap(r) => {
-                    // One piece per phase: the incoming motion (relative to where the window
-                    // starts) on `e`, the outgoing one (relative to the corner) on the next
-                    // segment's direction.
-                    let (phases, np) = r.phases();
-                    for ph in &phases[..np] {
-                        let mut pstart = corner_at;
-                        for k in 0..dofs {
-                            pstart[k] -= (to[0] - ph.inc.p) * e[k];
-                        }
-                        let mut profile = Profile::new(Pva { p: 0.0, ..ph.inc });
-                        // One push into an empty profile cannot exhaust its capacity.
-                        let _ = profile.push(ph.inc_jerk, ph.dur);
-                        let piece = Piece {
-                            t0: t + ph.t0,
-                            start: pstart,
-                            dir: e,
-                            profile,
-                            second: true,
-                            dir2: dir[i + 1],
-                            start2: ph.out,
-                            jerk2: ph.out_jerk,
-                            ..Piece::default()
-                        };
-                        let mut pk = [[0.0; MAX_DOFS]; 3];
-                        phase_peaks(&piece, dofs, 0.0, ph.dur, &mut pk);
-                        for k in 0..dofs {
-                            out.add_peaks(k, [pk[0][k], pk[1][k], pk[2][k]]);
-                        }
-                        out.push(piece)?;
-                    }
-                    out.max_deviation = out.max_deviation.max(r.deviation_bound(&corner[i].geom));
-                    t += r.window;
+                    let geom = &corner[i].geom;
+                    t = out.push_two_motion(&r, geom, &corner_at, &e, &dir[i + 1], to[0], t)?;
+                    continue;
+                }
+                Turn::Accel(b) => {
+                    let geom = &corner[i].geom;
+                    t = out.push_two_motion(&b, geom, &corner_at, &e, &dir[i + 1], to[0], t)?;
                     continue;
                 }
                 // A stop, or a pass-through without a turn (no corner piece).
@@ -1212,6 +1301,53 @@ impl WaypointTrajectory {
         Ok(())
     }
 
+    /// Pushes two-motion corner `r` at `corner_at` (between unit directions `e1`, `e2`,
+    /// its window starting `tail` before the corner, at path time `t`) as one piece per
+    /// phase: the incoming motion (relative to where the window starts) on `e1`, the
+    /// outgoing one (relative to the corner) on `e2`. Returns the path time after it.
+    #[allow(clippy::too_many_arguments)]
+    fn push_two_motion(
+        &mut self,
+        r: &impl TwoMotion,
+        geom: &CornerGeometry,
+        corner_at: &Joints,
+        e1: &Joints,
+        e2: &Joints,
+        tail: f64,
+        t: f64,
+    ) -> Result<f64, OtgError> {
+        let dofs = self.dofs;
+        let (phases, np) = r.phases();
+        for ph in &phases[..np] {
+            let mut pstart = *corner_at;
+            for k in 0..dofs {
+                pstart[k] -= (tail - ph.inc.p) * e1[k];
+            }
+            let mut profile = Profile::new(Pva { p: 0.0, ..ph.inc });
+            // One push into an empty profile cannot exhaust its capacity.
+            let _ = profile.push(ph.inc_jerk, ph.dur);
+            let piece = Piece {
+                t0: t + ph.t0,
+                start: pstart,
+                dir: *e1,
+                profile,
+                second: true,
+                dir2: *e2,
+                start2: ph.out,
+                jerk2: ph.out_jerk,
+                ..Piece::default()
+            };
+            let mut pk = [[0.0; MAX_DOFS]; 3];
+            phase_peaks(&piece, dofs, 0.0, ph.dur, &mut pk);
+            for k in 0..dofs {
+                self.add_peaks(k, [pk[0][k], pk[1][k], pk[2][k]]);
+            }
+            self.push(piece)?;
+        }
+        self.max_deviation = self.max_deviation.max(r.deviation_bound(geom));
+        Ok(t + r.window())
+    }
+
     /// Raises joint `k`'s peaks of |v|, |a|, |j| (whole path and time-scaled pieces) to `x`.
     fn add_peaks(&mut self, k: usize, x: [f64; 3]) {
         for m in 0..3 {
@@ -1221,7 +1357,7 @@ impl WaypointTrajectory {
     }
 
     fn push(&mut self, p: Piece) -> Result<(), OtgError> {
-        if self.n >= MAX_PIECES {
+        if self.n >= self.pieces.len() {
             return Err(OtgError::Internal {
                 joint: 0,
                 what: "piece capacity",
