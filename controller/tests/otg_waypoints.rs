@@ -4,7 +4,7 @@
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
 //!   segment). The issue's target is ≤ 0.8×; with the world's δ = 0.002 the median meets
 //!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.8 and
-//!   max ≤ 0.88 (measured 0.788 and 0.859), and the figures are printed. Every plan is at
+//!   max ≤ 0.88 (measured 0.788 and 0.855), and the figures are printed. Every plan is at
 //!   most as long as stopping at every waypoint;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
@@ -302,7 +302,7 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
          max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners"
     );
     // The issue's 0.8 for the median (measured 0.788), and a regression bound for the
-    // largest (measured 0.859): 0.8 is not met on every polyline at this δ (docs/otg.md).
+    // largest (measured 0.855): 0.8 is not met on every polyline at this δ (docs/otg.md).
     // Before: 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
     assert!(med <= 0.8 && max <= 0.88, "ratio median {med}, max {max}");
 }

@@ -1,7 +1,14 @@
-//! Corner pieces of a waypoint path and the corridor deviation they cause: blends, a
-//! jerk-limited transfer of the joint velocity vector from `v·e1` (along the incoming
-//! segment) to `v·e2` (along the outgoing one), and ramp corners ([`RampCorner`]), where
-//! the incoming segment's last jerk ramp and the outgoing one's first run at the same time.
+//! Corner pieces of a waypoint path and the corridor deviation they cause:
+//! - blends, a jerk-limited transfer of the joint velocity vector from `v·e1` (along the
+//!   incoming segment) to `v·e2` (along the outgoing one) at constant path speed;
+//! - two-motion corners ([`TwoMotion`]): the incoming segment's motion comes to rest on the
+//!   corner while the outgoing one starts from rest on it, overlapping in time. Two kinds:
+//!   overlap corners ([`OverlapCorner`]: ramp and staggered corners) and accelerating
+//!   blends ([`AccelBlend`]).
+//!
+//! The deviation is measured against the planner's own two segments at the waypoint, also
+//! when the corner point was moved outward ([`CornerGeometry`]), and bounded by dense
+//! samples plus a second-order gap (`sampled_bound`).
 //!
 //! # Behavior
 //! The joint velocity during a blend of duration `T` is `u(τ) = v·e1 + φ(τ)·v·(e2 − e1)`,
@@ -17,8 +24,8 @@
 //! corner on the incoming segment ends exactly `v·T/2` after it on the outgoing one, at
 //! velocity `v·e2` and zero acceleration. Relative to the corner `c`, the blend position is
 //! `c + v·((τ − r(τ) − T/2)·e1 + r(τ)·e2)` with `r = ∫φ`: a planar curve in the cone
-//! between the two segments, so its distance to the polyline is a 2-D problem once the
-//! weighted Gram matrix of `e1, e2` is known.
+//! between the two segments, so its distance to the planner's segments needs only a few
+//! weighted inner products ([`CornerGeometry`]).
 
 use super::profile::{Profile, Pva, cubic_peaks};
 use super::transfer::transfer;
@@ -193,7 +200,7 @@ fn sampled_bound(
 ///
 /// # Behavior
 /// [`DEVIATION_SAMPLES`] equally spaced times over the blend and the second-order gap of
-/// [`sampled_bound`]: the blend's joint acceleration is `v·φ'·(e2 − e1)`, so its weighted
+/// `sampled_bound`: the blend's joint acceleration is `v·φ'·(e2 − e1)`, so its weighted
 /// size is at most `v·max|φ'|·|W (e2 − e1)|`.
 pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
     let t_b = phi.duration();
@@ -441,7 +448,7 @@ pub trait TwoMotion {
 
     /// An upper bound of the weighted corridor deviation over the window:
     /// [`DEVIATION_SAMPLES`] equally spaced times and the second-order gap of
-    /// [`sampled_bound`], with the weighted joint acceleration bounded by
+    /// `sampled_bound`, with the weighted joint acceleration bounded by
     /// `max|X''|·|W e1| + max|Y''|·|W e2|`.
     fn deviation_bound(&self, g: &CornerGeometry) -> f64 {
         let (inc, out) = (self.incoming(), self.outgoing());

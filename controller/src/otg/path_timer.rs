@@ -490,7 +490,7 @@ impl PathTimer {
             if p.stop[1] <= 0.0 {
                 continue;
             }
-            // The end of a line piece before a ramp corner is where its nominal motion
+            // The end of a line piece before an overlap corner is where its nominal motion
             // already decelerates hard toward the waypoint (and comes to rest on it, at a
             // lower jerk than a stop's): a stop from there fits as a rule.
             for ts in [p.t0, p.t0 + p.profile.duration()] {

@@ -9,36 +9,54 @@
 //!   arc length along the segment (computed with [`calculate`] on one joint) from the state
 //!   the corner before it leaves to the state the corner after it needs. It never leaves the
 //!   segment.
-//! - at each interior waypoint one of three **turns**:
-//!   - a *stop*, exactly on the waypoint (no corner piece);
+//! - at each interior waypoint one **turn**:
+//!   - a *stop*, on the corner point (no corner piece);
 //!   - a *blend* at corner speed `v`: the joint velocity goes from `v·e_in` to `v·e_out` with
 //!     a jerk-limited blend fraction ([`super::blend`]), between line pieces that end and
 //!     start at speed `v` with zero acceleration;
-//!   - a *ramp corner* ([`super::blend::RampCorner`]): the incoming segment's last jerk
-//!     ramp (its deceleration falling to zero as it comes to rest on the waypoint) and the
-//!     outgoing segment's first (its acceleration rising from zero) run at the same time,
-//!     between line pieces that end decelerating and start accelerating. The joints that
-//!     reverse keep their acceleration through the corner instead of ramping it to zero
-//!     twice, which makes it the quick way round a sharp corner.
+//!   - an *overlap corner* ([`super::blend::OverlapCorner`]): the incoming segment's motion
+//!     comes to rest on the corner while the outgoing one starts from rest on it, between
+//!     line pieces that end decelerating and start accelerating. In a *ramp corner* the
+//!     incoming motion's last jerk ramp and the outgoing one's first run at the same time;
+//!     in a *staggered corner* the outgoing ramp runs while the incoming motion still holds
+//!     its deceleration, then the incoming ramp while the outgoing one holds its
+//!     acceleration. The joints that reverse keep their acceleration through the corner
+//!     instead of ramping it to zero twice, which makes these the quick way round a sharp
+//!     corner;
+//!   - an *accelerating blend* ([`super::blend::AccelBlend`]): a blend during which the path
+//!     speed keeps changing at a constant rate, between line pieces that end and start with
+//!     that acceleration: the quick way round a shallow corner.
 //!
-//!   Only corner pieces deviate from the polyline.
+//!   Only corner pieces (and the segments next to a moved corner, below) deviate from the
+//!   polyline.
+//!
+//! **Moved corners.** A corner piece cuts the inside of its corner, so on its own it would
+//! use only the inner half of the corridor. So each interior corner (turns of about 8° to
+//! 150°) is first moved outward along its bisector, so far that the segments' ends there
+//! lie 0.6 δ outside the planner's lines (at most 0.95 δ from the waypoint), and every
+//! corner piece is measured against the planner's segments at the waypoint, not the moved
+//! ones. A line piece on a moved segment stays within its ends' moves of the planner's
+//! segment. The moved segments are a little longer, which costs time where the corridor
+//! does not bind, so the turns are chosen both ways and the quicker plan is built.
 //!
 //! **Choosing the turns.** A blend's largest speed (1) keeps every joint within vmax on both
 //! segments, (2) keeps its corridor deviation bound within δ (bisection on a verified bound)
-//! and (3) lets it use at most half of each segment. Its candidates are fractions of that
+//! and (3) lets it use at most half of each segment. Its candidates are a fraction of that
 //! speed and the speeds left after shrinking the faster end of every segment too short for a
-//! monotone speed change. A ramp corner's candidates are fractions of the largest fraction of
-//! the two segments' scalar accelerations whose window fits (limits, corridor, half of each
-//! segment; bisection). With rest, a shortest path over the chain of corners picks the
-//! candidates with the least total duration, so the plan is never slower than stopping at
-//! every waypoint under the same limits.
+//! monotone speed change. An overlap corner's candidates are fractions of the largest
+//! fraction of the two segments' scalar accelerations whose window fits (limits, corridor,
+//! half of each segment; bisection), an accelerating blend's the largest entry speed that
+//! fits at a few path accelerations of either sign. With rest, a shortest path over the
+//! chain of corners picks the candidates with the least total duration (pruned with a lower
+//! bound of each line piece's duration), so the plan is never slower than stopping at every
+//! waypoint under the same limits.
 //!
 //! **Corridor norm.** The deviation of a joint position q from the polyline is the weighted
 //! joint-space distance `min over polyline points p of sqrt(Σ_k (w_k (q_k − p_k))²)` with the
 //! input's `weights` w (sim-bridge's `Corridor::joint_weights`; all ones gives the Euclidean
-//! norm). [`WaypointTrajectory::max_deviation`] is an upper bound of it, computed by dense
-//! sampling of every corner piece plus a Lipschitz margin (see
-//! [`super::blend::deviation_bound`] and [`super::blend::RampCorner::deviation_bound`]).
+//! norm). [`WaypointTrajectory::max_deviation`] is an upper bound of it: the corners' moves,
+//! and for every corner piece dense samples plus a second-order gap (see
+//! [`super::blend::deviation_bound`] and [`super::blend::TwoMotion::deviation_bound`]).
 //!
 //! **Braking reserve.** Corner pieces and the line pieces next to them are planned with
 //! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax; default
@@ -51,8 +69,9 @@
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
-//! (up to 49 one-joint calculations per segment) and the bisections (see docs/otg.md for the
-//! measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
+//! (up to 100 one-joint calculations per segment, fewer after pruning, for each of the two
+//! choices: corners moved and in place) and the bisections
+//! (see docs/otg.md for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
 
 use super::blend::{
@@ -77,9 +96,9 @@ const SHRINK: f64 = 0.97;
 const SHRINK_PASSES: usize = 400;
 /// Candidate corner speeds besides the shrunk one, as fractions of the largest the corner
 /// allows; the last is rest.
-const FRACTIONS: [f64; BLENDS - 1] = [0.7, 0.0];
+const FRACTIONS: [f64; BLENDS - 1] = [1.0, 0.7, 0.0];
 /// Number of blend (and rest) candidates per corner.
-const BLENDS: usize = 3;
+const BLENDS: usize = 4;
 /// Overlap-corner candidates: a shape and a fraction of the largest acceleration fraction
 /// at which that shape fits (found by bisection once per shape; equal shapes are adjacent).
 const OVERLAPS: [(Shape, f64); NOVERLAPS] = [
@@ -537,16 +556,17 @@ impl ChainInput<'_> {
     /// Sets `turn` to the candidates `cand` (per corner; duplicates are skipped) with the
     /// shortest total duration (line pieces plus corner pieces): dynamic programming over
     /// the corners, one state per candidate. Rest at every corner is always feasible, so a
-    /// choice always exists.
+    /// choice always exists. Returns its total duration (the same sum, in the same order, as
+    /// the pieces built from it).
     fn choose(
         &self,
         cand: &[[Turn; CANDIDATES]; MAX_WAYPOINTS],
         turn: &mut [Turn; MAX_WAYPOINTS],
         one: &mut Trajectory,
-    ) -> Result<(), OtgError> {
+    ) -> Result<f64, OtgError> {
         let corners = self.nseg.saturating_sub(1);
         if corners == 0 {
-            return Ok(());
+            return Ok(f64::NAN);
         }
         let mut best = [[f64::INFINITY; CANDIDATES]; MAX_WAYPOINTS];
         let mut from = [[0u8; CANDIDATES]; MAX_WAYPOINTS];
@@ -602,7 +622,7 @@ impl ChainInput<'_> {
             turn[c] = cand[c][pick];
             pick = from[c][pick] as usize;
         }
-        Ok(())
+        Ok(total)
     }
 }
 
@@ -745,21 +765,6 @@ fn distinct(input: &WaypointInput) -> ([usize; MAX_WAYPOINTS], usize) {
         }
     }
     (pts, np)
-}
-
-/// The duration of stopping at every waypoint: a time-optimal line from rest to rest per
-/// segment at the full limits, as the turn choice's rest candidates plan it.
-fn stop_everywhere(input: &WaypointInput) -> Result<f64, OtgError> {
-    let (pts, np) = distinct(input);
-    let mut one = Trajectory::default();
-    let mut total = 0.0;
-    for w in pts[..np].windows(2) {
-        let (a, b) = (&input.waypoints[w[0]], &input.waypoints[w[1]]);
-        let (e, len) = direction(input.dofs, a, b);
-        let lim = scalar_limits(input.dofs, &e, &input.limits, 1.0);
-        total += line_profile(len, &REST, &REST, lim, &mut one)?.duration();
-    }
-    Ok(total)
 }
 
 /// The 1-D time-optimal profile over the distance `rem` from the end state `from` (speed,
@@ -998,26 +1003,34 @@ impl WaypointTrajectory {
     /// piece could not be built, which the tests cover never happening).
     ///
     /// # Performance
-    /// No allocation. Not for the real-time tick: about 7 ms for 40 waypoints
+    /// No allocation. Not for the real-time tick: about 17 ms for 40 waypoints
     /// (docs/otg.md has the measured figure).
     pub fn plan(input: &WaypointInput, out: &mut WaypointTrajectory) -> Result<(), OtgError> {
         validate_waypoints(input)?;
-        Self::plan_corners(input, true, out)?;
-        // Moving the corners lengthens the segments, so a plan that stops at a moved corner
-        // can be slower than stopping at every waypoint: then the corners stay put, and
-        // rest at every waypoint is again among the choices.
-        if out.corners > 0 && out.duration > stop_everywhere(input)? {
-            Self::plan_corners(input, false, out)?;
+        // Moved corners help where the corridor binds the corner pieces and cost length
+        // where it does not (a wide corridor, or corners that stop), so the quicker of the
+        // two choices is built: the one with the corners in place is never slower than
+        // stopping at every waypoint.
+        let still = Self::plan_corners(input, false, false, out)?;
+        if out.corners == 0 {
+            return Self::plan_corners(input, false, true, out).map(|_| ());
+        }
+        let moved = Self::plan_corners(input, true, true, out)?;
+        if moved >= still {
+            Self::plan_corners(input, false, true, out)?;
         }
         Ok(())
     }
 
     /// [`Self::plan`] with the interior corners moved outward ([`moved`]) or not.
+    /// Returns the duration of the turns it chose (NaN without corners). Without `build` it
+    /// only chooses them, and `out` is left unfinished.
     fn plan_corners(
         input: &WaypointInput,
         move_corners: bool,
+        build: bool,
         out: &mut WaypointTrajectory,
-    ) -> Result<(), OtgError> {
+    ) -> Result<f64, OtgError> {
         let dofs = input.dofs;
         let alpha = 1.0 - input.brake_reserve;
         let (pts, np) = distinct(input);
@@ -1195,7 +1208,10 @@ impl WaypointTrajectory {
             }
         }
         let mut turn = [Turn::Stop; MAX_WAYPOINTS];
-        chain.choose(&cand, &mut turn, &mut one)?;
+        let total = chain.choose(&cand, &mut turn, &mut one)?;
+        if !build {
+            return Ok(total);
+        }
         // Build the pieces.
         let mut t = 0.0;
         for i in 0..nseg {
@@ -1298,7 +1314,7 @@ impl WaypointTrajectory {
             out.push(piece)?;
         }
         out.duration = t;
-        Ok(())
+        Ok(total)
     }
 
     /// Pushes two-motion corner `r` at `corner_at` (between unit directions `e1`, `e2`,
@@ -1458,7 +1474,7 @@ impl WaypointTrajectory {
     }
 
     /// Corner speeds: the Euclidean joint-space speed at which each interior distinct
-    /// waypoint's corner piece is entered (a blend's speed, or a ramp corner's speed when its
+    /// waypoint's corner piece is entered (a blend's speed, or a two-motion corner's speed when its
     /// window starts); 0 where the path stops.
     pub fn corner_speeds(&self) -> &[f64] {
         &self.corner_speeds[..self.corners]
