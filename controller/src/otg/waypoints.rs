@@ -1535,3 +1535,56 @@ impl WaypointTrajectory {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A zig-zag in the plane of joints 0 and 1: turns of `turn` degrees alternating left
+    /// and right, segments of 0.2.
+    fn zigzag(delta: f64, turn: f64) -> WaypointInput {
+        let mut inp = WaypointInput {
+            dofs: 2,
+            count: 8,
+            delta,
+            ..WaypointInput::default()
+        };
+        for k in 0..2 {
+            inp.limits.max_velocity[k] = 1.0;
+            inp.limits.max_acceleration[k] = 2.0;
+            inp.limits.max_jerk[k] = 10.0;
+        }
+        let half = 0.5 * turn.to_radians();
+        for i in 1..inp.count {
+            let a = if i % 2 == 0 { half } else { -half };
+            inp.waypoints[i][0] = inp.waypoints[i - 1][0] + 0.2 * a.cos();
+            inp.waypoints[i][1] = inp.waypoints[i - 1][1] + 0.2 * a.sin();
+        }
+        inp
+    }
+
+    #[test]
+    fn the_quicker_of_moved_and_unmoved_corners_is_built() {
+        let mut out = WaypointTrajectory::default();
+        // Moving pays where the corridor binds the corner pieces (measured: 14 % and 6 %
+        // quicker at δ = 0.002) and costs length where it does not (10–12 % slower at 0.2).
+        for (turn, delta, moved_wins) in [
+            (20.0, 0.002, true),
+            (60.0, 0.002, true),
+            (20.0, 0.2, false),
+            (60.0, 0.2, false),
+        ] {
+            let inp = zigzag(delta, turn);
+            let still = WaypointTrajectory::plan_corners(&inp, false, false, &mut out).unwrap();
+            let moved = WaypointTrajectory::plan_corners(&inp, true, false, &mut out).unwrap();
+            WaypointTrajectory::plan(&inp, &mut out).unwrap();
+            assert_eq!(out.duration(), still.min(moved), "{turn}° δ {delta}");
+            assert_eq!(
+                moved < still,
+                moved_wins,
+                "{turn}° δ {delta}: {moved} vs {still}"
+            );
+            assert!(out.max_deviation() <= delta);
+        }
+    }
+}
