@@ -407,6 +407,11 @@ pub trait TwoMotion {
             let last = i + 1 == nc || n + 1 == MAX_PHASES;
             let t1 = if last { w } else { cut };
             if t1 - t0 <= 1e-12 * w && !(last && n == 0) {
+                if last {
+                    // The window's end within rounding of a break: the phase before ends it.
+                    phases[n - 1].dur = w - phases[n - 1].t0;
+                    break;
+                }
                 continue;
             }
             let mid = 0.5 * (t0 + t1);
