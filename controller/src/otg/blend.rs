@@ -256,7 +256,7 @@ pub struct OverlapCorner {
     pub window: f64,
 }
 
-/// One phase of an [`OverlapCorner`]: both motions at constant jerk.
+/// One phase of a two-motion corner ([`TwoMotion`]): both motions at constant jerk.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct OverlapPhase {
     /// Start time within the window.
