@@ -104,8 +104,8 @@ const BLENDS: usize = 4;
 const OVERLAPS: [(Shape, f64); NOVERLAPS] = [
     (Shape::Ramp, 1.0),
     (Shape::Ramp, 0.75),
-    (Shape::Staggered(1.0), 1.0),
-    (Shape::Staggered(1.0), 0.7),
+    (Shape::Staggered, 1.0),
+    (Shape::Staggered, 0.7),
 ];
 /// Number of overlap-corner candidates per corner.
 const NOVERLAPS: usize = 4;
@@ -814,9 +814,9 @@ fn direction(dofs: usize, a: &Joints, b: &Joints) -> (Joints, f64) {
 enum Shape {
     /// Both ramps over one window.
     Ramp,
-    /// The outgoing ramp, then the incoming one, each this many times as long as its
-    /// segment's scalar jerk limit allows.
-    Staggered(f64),
+    /// The outgoing ramp, then the incoming one, each as short as its segment's scalar jerk
+    /// limit allows.
+    Staggered,
 }
 
 /// The overlap corner of shape `shape` at corner `c` (between segments `c` and `c + 1`)
@@ -851,7 +851,7 @@ fn overlap_corner(
             }
             OverlapCorner::ramp(a_in, a_out, t)
         }
-        Shape::Staggered(m) => {
+        Shape::Staggered => {
             // When the outgoing ramp ends both accelerations are at full size: on the
             // joints that reverse they add.
             let mut share: f64 = 1.0;
@@ -862,7 +862,7 @@ fn overlap_corner(
                 }
             }
             let (a_in, a_out) = (f * share * lin[1], f * share * lout[1]);
-            OverlapCorner::staggered(a_in, a_out, m * a_in / lin[2], m * a_out / lout[2])
+            OverlapCorner::staggered(a_in, a_out, a_in / lin[2], a_out / lout[2])
         }
     };
     two_motion_fits(input, e1, e2, lin, lout, geom, &r).then_some(r)
@@ -940,8 +940,13 @@ fn largest_fraction(fits: impl Fn(f64) -> bool) -> f64 {
     if fits(1.0) {
         return 1.0;
     }
-    let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..OVERLAP_BISECTIONS {
+    bisect(0.0, 1.0, OVERLAP_BISECTIONS, fits)
+}
+
+/// The lower end after `steps` bisections of `[lo, hi]`, where `fits(lo)` is taken to hold
+/// and `fits(hi)` not.
+fn bisect(mut lo: f64, mut hi: f64, steps: usize, fits: impl Fn(f64) -> bool) -> f64 {
+    for _ in 0..steps {
         let mid = 0.5 * (lo + hi);
         if fits(mid) {
             lo = mid;
@@ -961,19 +966,12 @@ fn largest_speed(vcap: f64, fits: impl Fn(f64) -> bool) -> Option<f64> {
     }
     let step = vcap / ACCEL_SCAN as f64;
     let k = (1..=ACCEL_SCAN).rev().find(|&k| fits(k as f64 * step))?;
-    let (mut lo, mut hi) = (k as f64 * step, ((k + 1) as f64 * step).min(vcap));
+    let lo = k as f64 * step;
     if k == ACCEL_SCAN {
         return Some(lo);
     }
-    for _ in 0..OVERLAP_BISECTIONS / 2 {
-        let mid = 0.5 * (lo + hi);
-        if fits(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(lo)
+    let hi = ((k + 1) as f64 * step).min(vcap);
+    Some(bisect(lo, hi, OVERLAP_BISECTIONS / 2, fits))
 }
 
 /// Adds to `out` the per-joint peaks of |v|, |a|, |j| of overlap-corner phase `p` over its
@@ -1120,16 +1118,7 @@ impl WaypointTrajectory {
             speed[c] = if ok(cr.vcap) {
                 cr.vcap
             } else {
-                let (mut lo, mut hi) = (0.0, cr.vcap);
-                for _ in 0..SPEED_BISECTIONS {
-                    let mid = 0.5 * (lo + hi);
-                    if ok(mid) {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                lo
+                bisect(0.0, cr.vcap, SPEED_BISECTIONS, ok)
             };
         }
         let vmax_corner = speed;
