@@ -52,11 +52,53 @@ def polyline_distance(wp, w, q):
     return best
 
 
-def solve(rec, intervals, margin, samples, delta=None):
+def restriction(wp, w, i, no_overshoot, planar):
+    """Optional constraints on phase i's knots, to measure what a shape is worth:
+    - `no_overshoot`: in the corner's plane (weighted), the point may neither pass corner i
+      along the previous direction after it, nor swing out against the next direction
+      before corner i + 1 (the shapes our two-motion corners cannot make);
+    - `planar`: the point stays in the span of the previous, own and next direction at
+      corner i (no joint lags out of it).
+    Returns a function of the knot position giving the constraints."""
+    n = len(wp) - 1
+
+    def unit(a):
+        d = w * (wp[a + 1] - wp[a])
+        return d / np.linalg.norm(d)
+
+    def along(p, c, ea, eb, first):
+        # Coordinate of w·(p − wp[c]) along ea (first) or eb in the basis (ea, eb).
+        u = w * p - w * wp[c]
+        g = float(ea @ eb)
+        da, db = ca.dot(u, ea), ca.dot(u, eb)
+        return (da - g * db) / (1 - g * g) if first else (db - g * da) / (1 - g * g)
+
+    span = [unit(j) for j in (i - 1, i, i + 1) if 0 <= j < n]
+    full, _ = np.linalg.qr(np.array(span).T, mode="complete")
+    across = full[:, len(span):].T
+
+    def constraints(p):
+        out = []
+        if no_overshoot and i > 0:
+            out.append(along(p, i, unit(i - 1), unit(i), True) <= 0)
+        if no_overshoot and i + 1 < n:
+            out.append(along(p, i + 1, unit(i), unit(i + 1), False) >= 0)
+        if planar and len(across):
+            out.append(ca.mtimes(across, w * p - w * wp[i]) == 0)
+        return out
+
+    return constraints
+
+
+def solve(rec, intervals, margin, samples, delta=None, no_overshoot=False, planar=False,
+          reserve=0.0):
     wp = np.array(rec["wp"])
     stop = np.array(rec["stop"])
     w = np.array(rec["weights"])
     vmax, amax, jmax = (np.array(rec[k]) for k in ("vmax", "amax", "jmax"))
+    # Our generator keeps this share of a and j in reserve for braking, except on line
+    # pieces from rest to rest: applying it everywhere makes the optimum slightly slower.
+    amax, jmax = amax * (1.0 - reserve), jmax * (1.0 - reserve)
     delta = rec["delta"] if delta is None else delta
     n, dofs, m = len(wp) - 1, wp.shape[1], intervals
     knots = n * m
@@ -83,9 +125,12 @@ def solve(rec, intervals, margin, samples, delta=None):
             opti.subject_to(ca.sumsqr(u) - s * s <= r * r)
             opti.subject_to(opti.bounded(0, s, length))
 
+        restrict = restriction(wp, w, i, no_overshoot, planar)
         for k in range(m):
             g = i * m + k
             p, v, a, j = P[:, g], V[:, g], A[:, g], J[:, g]
+            for c in restrict(P[:, g]):
+                opti.subject_to(c)
             opti.subject_to(P[:, g + 1] == p + v * h + a * h**2 / 2 + j * h**3 / 6)
             opti.subject_to(V[:, g + 1] == v + a * h + j * h**2 / 2)
             opti.subject_to(A[:, g + 1] == a + j * h)
@@ -155,11 +200,18 @@ def main():
     ap.add_argument("--margin", type=float, default=0.95, help="corridor used, fraction of δ")
     ap.add_argument("--verify", type=int, default=64, help="least verification samples per interval")
     ap.add_argument("--delta", type=float, default=None, help="override the exported δ")
+    ap.add_argument("--no-overshoot", action="store_true",
+                    help="forbid passing a corner along the incoming direction and swinging out")
+    ap.add_argument("--planar", action="store_true",
+                    help="keep each phase in the span of its corner's directions (no lag out of it)")
+    ap.add_argument("--reserve", type=float, default=0.0,
+                    help="scale amax and jmax by 1 − this (our braking reserve is 0.05)")
     args = ap.parse_args()
     ratios, ours = [], []
     for line in sys.stdin:
         rec = json.loads(line)
-        status, Tv, (dev, lim) = solve(rec, args.intervals, args.margin, args.verify, args.delta)
+        status, Tv, (dev, lim) = solve(rec, args.intervals, args.margin, args.verify, args.delta,
+                                     args.no_overshoot, args.planar, args.reserve)
         base = sum(rec["stop"])
         ok = status == "solved" and dev <= 1.0 and lim <= 1.0 + 1e-6
         # The export's own duration is for its δ only.

@@ -112,11 +112,12 @@ const NOVERLAPS: usize = 4;
 /// Bisection steps for the largest acceleration fraction of an overlap corner.
 const OVERLAP_BISECTIONS: usize = 20;
 /// Accelerating-blend candidates: the path acceleration through the corner as a fraction
-/// of the smaller scalar acceleration of the two segments (either sign), each at the largest
-/// entry speed that fits.
-const ACCELS: [f64; NACCELS] = [0.25, -0.25];
+/// of the smaller scalar acceleration of the two segments, each at the largest entry speed
+/// that fits. The harder braking one (−0.6) takes the planner's negative_joint_goal leg
+/// from 0.758 to 0.740 of stopping (docs/otg.md).
+const ACCELS: [f64; NACCELS] = [0.25, -0.25, -0.6];
 /// Number of accelerating-blend candidates per corner.
-const NACCELS: usize = 2;
+const NACCELS: usize = 3;
 /// Entry speeds tried, from the top, before the bisection for an accelerating blend's
 /// largest (its feasible speeds are an interval: a decelerating one needs enough speed to
 /// end moving).
