@@ -45,7 +45,8 @@
 //! speed and the speeds left after shrinking the faster end of every segment too short for a
 //! monotone speed change. An overlap corner's candidates are fractions of the largest
 //! fraction of the two segments' scalar accelerations whose window fits (limits, corridor,
-//! half of each segment; bisection), an accelerating blend's the largest entry speed that
+//! half of each segment; bisection), for a leading one of the incoming deceleration with
+//! the outgoing acceleration as large as the joints allow beside it, an accelerating blend's the largest entry speed that
 //! fits at a few path accelerations of either sign. With rest, a shortest path over the
 //! chain of corners picks the candidates with the least total duration (pruned with a lower
 //! bound of each line piece's duration), so the plan is never slower than stopping at every
@@ -69,7 +70,7 @@
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
-//! (up to 100 one-joint calculations per segment, fewer after pruning, for each of the two
+//! (up to 169 one-joint calculations per segment, fewer after pruning, for each of the two
 //! choices: corners moved and in place) and the bisections
 //! (see docs/otg.md for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
@@ -106,11 +107,15 @@ const OVERLAPS: [(Shape, f64); NOVERLAPS] = [
     (Shape::Ramp, 0.75),
     (Shape::Staggered, 1.0),
     (Shape::Staggered, 0.7),
+    (Shape::Lead, 1.0),
+    (Shape::Lead, 0.8),
+    (Shape::Trail, 1.0),
+    (Shape::Trail, 0.8),
 ];
 /// Number of overlap-corner candidates per corner.
-const NOVERLAPS: usize = 4;
+const NOVERLAPS: usize = 8;
 /// Bisection steps for the largest acceleration fraction of an overlap corner.
-const OVERLAP_BISECTIONS: usize = 20;
+const OVERLAP_BISECTIONS: usize = 14;
 /// Accelerating-blend candidates: the path acceleration through the corner as a fraction
 /// of the smaller scalar acceleration of the two segments, each at the largest entry speed
 /// that fits. The harder braking one (−0.6) takes the planner's negative_joint_goal leg
@@ -818,6 +823,15 @@ enum Shape {
     /// The outgoing ramp, then the incoming one, each as short as its segment's scalar jerk
     /// limit allows.
     Staggered,
+    /// Staggered, with the incoming deceleration at the fraction of its segment's scalar
+    /// limit and the outgoing acceleration as large as every joint allows while both hold
+    /// (up to its own segment's limit). Where the outgoing direction has room on the joints
+    /// that limit the incoming one, this keeps the deceleration at the line's and turns
+    /// harder than the proportional [`Shape::Staggered`], as the reference optimum's corners
+    /// do (with [`Shape::Trail`]: median 0.788 → 0.772, max 0.855 → 0.842, docs/otg.md).
+    Lead,
+    /// The same with the roles swapped.
+    Trail,
 }
 
 /// The overlap corner of shape `shape` at corner `c` (between segments `c` and `c + 1`)
@@ -863,6 +877,31 @@ fn overlap_corner(
                 }
             }
             let (a_in, a_out) = (f * share * lin[1], f * share * lout[1]);
+            OverlapCorner::staggered(a_in, a_out, a_in / lin[2], a_out / lout[2])
+        }
+        Shape::Lead | Shape::Trail => {
+            // One motion at the fraction of its scalar limit, the other as large as every
+            // joint allows while both hold: |a_out·e2_k − a_in·e1_k| ≤ A_k. Zero fits, so
+            // only the upper end of that interval binds.
+            let lead = shape == Shape::Lead;
+            let (fixed, e_fixed, e_free, cap_free) = if lead {
+                (f * lin[1], e1, e2, lout[1])
+            } else {
+                (f * lout[1], e2, e1, lin[1])
+            };
+            let mut free = cap_free;
+            for k in 0..input.dofs {
+                let (c, cap, d) = (fixed * e_fixed[k], alpha * l.max_acceleration[k], e_free[k]);
+                if d > 0.0 {
+                    free = free.min((c + cap) / d);
+                } else if d < 0.0 {
+                    free = free.min((c - cap) / d);
+                }
+            }
+            if free.is_nan() || free <= 0.0 {
+                return None;
+            }
+            let (a_in, a_out) = if lead { (fixed, free) } else { (free, fixed) };
             OverlapCorner::staggered(a_in, a_out, a_in / lin[2], a_out / lout[2])
         }
     };
