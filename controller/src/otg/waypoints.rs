@@ -837,8 +837,9 @@ enum Shape {
 /// The overlap corner of shape `shape` at corner `c` (between segments `c` and `c + 1`)
 /// whose accelerations are the fraction `f` of the segments' scalar accelerations (with the
 /// braking reserve; for a staggered corner, of the largest pair whose sum fits every
-/// joint), or `None` when it breaks a limit, leaves the corridor or takes more than half of
-/// either segment.
+/// joint; for a leading or trailing one, only the incoming or the outgoing one is, and the
+/// other is the largest that fits beside it), or `None` when it breaks a limit, leaves the
+/// corridor or takes more than half of either segment.
 ///
 /// A ramp corner's window lasts as long as the joint with the largest jerk demand
 /// `|a_in·e1_k + a_out·e2_k|` needs at the reserve's jerk limit, and at least as long as each
