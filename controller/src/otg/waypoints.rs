@@ -45,12 +45,12 @@
 //! speed and the speeds left after shrinking the faster end of every segment too short for a
 //! monotone speed change. An overlap corner's candidates are fractions of the largest
 //! fraction of the two segments' scalar accelerations whose window fits (limits, corridor,
-//! half of each segment; bisection), for a leading one of the incoming deceleration with
-//! the outgoing acceleration as large as the joints allow beside it, an accelerating blend's the largest entry speed that
-//! fits at a few path accelerations of either sign. With rest, a shortest path over the
-//! chain of corners picks the candidates with the least total duration (pruned with a lower
-//! bound of each line piece's duration), so the plan is never slower than stopping at every
-//! waypoint under the same limits.
+//! half of each segment; bisection; for a leading or trailing one, of one motion's, with
+//! the other's as large as the joints allow beside it), an accelerating blend's the largest
+//! entry speed that fits at a few path accelerations of either sign. With rest, a shortest
+//! path over the chain of corners picks the candidates with the least total duration
+//! (pruned with a lower bound of each line piece's duration), so the plan is never slower
+//! than stopping at every waypoint under the same limits.
 //!
 //! **Corridor norm.** The deviation of a joint position q from the polyline is the weighted
 //! joint-space distance `min over polyline points p of sqrt(Σ_k (w_k (q_k − p_k))²)` with the
@@ -70,7 +70,7 @@
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
-//! (up to 169 one-joint calculations per segment, fewer after pruning, for each of the two
+//! (up to 225 one-joint calculations per segment, fewer after pruning, for each of the two
 //! choices: corners moved and in place) and the bisections
 //! (see docs/otg.md for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
