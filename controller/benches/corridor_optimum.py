@@ -77,11 +77,15 @@ def restriction(wp, w, i, no_overshoot, planar):
     full, _ = np.linalg.qr(np.array(span).T, mode="complete")
     across = full[:, len(span):].T
 
+    def turns(a, b):
+        # A corner without a turn (or an exact reversal) has no plane to measure in.
+        return abs(float(unit(a) @ unit(b))) < 1 - 1e-9
+
     def constraints(p):
         out = []
-        if no_overshoot and i > 0:
+        if no_overshoot and i > 0 and turns(i - 1, i):
             out.append(along(p, i, unit(i - 1), unit(i), True) <= 0)
-        if no_overshoot and i + 1 < n:
+        if no_overshoot and i + 1 < n and turns(i, i + 1):
             out.append(along(p, i + 1, unit(i), unit(i + 1), False) >= 0)
         if planar and len(across):
             out.append(ca.mtimes(across, w * p - w * wp[i]) == 0)

@@ -1042,7 +1042,7 @@ impl WaypointTrajectory {
     /// piece could not be built, which the tests cover never happening).
     ///
     /// # Performance
-    /// No allocation. Not for the real-time tick: about 17 ms for 40 waypoints
+    /// No allocation. Not for the real-time tick: about 31 ms for 40 waypoints
     /// (docs/otg.md has the measured figure).
     pub fn plan(input: &WaypointInput, out: &mut WaypointTrajectory) -> Result<(), OtgError> {
         validate_waypoints(input)?;
@@ -1504,8 +1504,8 @@ impl WaypointTrajectory {
     }
 
     /// Corner speeds: the Euclidean joint-space speed at which each interior distinct
-    /// waypoint's corner piece is entered (a blend's speed, or a two-motion corner's speed when its
-    /// window starts); 0 where the path stops.
+    /// waypoint's corner piece is entered (a blend's speed, or a two-motion corner's speed
+    /// when its window starts); 0 where the path stops.
     pub fn corner_speeds(&self) -> &[f64] {
         &self.corner_speeds[..self.corners]
     }
