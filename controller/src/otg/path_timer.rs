@@ -99,6 +99,9 @@ pub struct PathTimer {
     scale: Profile,
     s0: f64,
     tau: f64,
+    /// The landing line piece the running time-scale transfer would run into, where it
+    /// turns into a 1-D motion along that piece's segment.
+    land: Option<usize>,
     /// Limits of σ' and σ'' of the running time-scale transfer.
     d: f64,
     e: f64,
@@ -135,6 +138,7 @@ impl PathTimer {
             scale: Profile::default(),
             s0: 0.0,
             tau: 0.0,
+            land: None,
             d,
             e,
             global: (d, e),
@@ -273,6 +277,11 @@ impl PathTimer {
                 PathPhase::Braking | PathPhase::Resuming => {
                     let rest = traj.rest_after(self.s);
                     self.tau += dt;
+                    if let Some(lm) = self.landing_switch(traj, self.tau) {
+                        self.s = traj.piece(lm.piece).t0;
+                        self.line = Some(lm);
+                        return self.state(traj);
+                    }
                     let dur = self.scale.duration();
                     if self.tau >= dur {
                         let end = self.scale.last();
@@ -387,13 +396,13 @@ impl PathTimer {
                 Some((t, i, _)) => self.deferred = Some((t, i)),
                 None => {
                     (self.d, self.e) = self.fit_scale(traj, false);
-                    self.start_scale(0.0);
+                    self.start_scale(traj, 0.0);
                 }
             }
         } else {
             // A brake during a time-scaled resume keeps the resume's limits: they were
             // fitted to cover a stop from anywhere on it (see `fit_scale`).
-            self.start_scale(0.0);
+            self.start_scale(traj, 0.0);
         }
         self.phase = PathPhase::Braking;
     }
@@ -449,7 +458,7 @@ impl PathTimer {
                 self.resume_pending = false;
                 (self.sigma, self.sigma_dot) = (0.0, 0.0);
                 (self.d, self.e) = self.fit_scale(traj, true);
-                self.start_scale(1.0);
+                self.start_scale(traj, 1.0);
                 self.phase = PathPhase::Resuming;
             }
             _ => {}
@@ -514,8 +523,9 @@ impl PathTimer {
     /// The limits that hold over the whole trajectory are valid anywhere. Larger ones hold
     /// over a stretch of path `[s, s + w]`, from the peaks there, and are valid when the
     /// transfer under them covers no more than the stretch. The stretch doubles from 10 ms
-    /// of path time until that holds; it ends at the next rest point at the latest, where
-    /// time-scaling ends (so that stretch is always valid).
+    /// of path time until that holds; it ends at the next rest point or the start of the
+    /// next landing piece at the latest, where time-scaling ends (so that stretch is always
+    /// valid).
     fn fit_scale(&self, traj: &WaypointTrajectory, resume: bool) -> (f64, f64) {
         let (sg, sd) = (self.sigma, self.sigma_dot);
         let span = |d: f64, e: f64| {
@@ -526,7 +536,11 @@ impl PathTimer {
             }
         };
         let global = self.global;
-        let to_rest = traj.rest_after(self.s) - self.s;
+        let rest = traj.rest_after(self.s);
+        let to_rest = traj
+            .landing_after(self.s)
+            .map_or(rest, |j| traj.piece(j).t0.min(rest))
+            - self.s;
         let longest = span(global.0, global.1).min(to_rest);
         let mut w: f64 = 0.01;
         for _ in 0..24 {
@@ -545,7 +559,7 @@ impl PathTimer {
         global
     }
 
-    fn start_scale(&mut self, target: f64) {
+    fn start_scale(&mut self, traj: &WaypointTrajectory, target: f64) {
         let tr = transfer(self.sigma, self.sigma_dot, target, self.e, self.d);
         let start = Pva {
             p: 0.0,
@@ -555,6 +569,60 @@ impl PathTimer {
         self.scale = Profile::of_transfer(start, &tr);
         self.s0 = self.s;
         self.tau = 0.0;
+        self.land = traj.landing_after(self.s);
+    }
+
+    /// The 1-D motion that takes over from the running time-scale transfer where it reaches
+    /// the landing piece ahead (planned at the full limits, so never time-scaled), advanced
+    /// to transfer time `tau`; `None` before it does. Braking, it is the quickest stop along
+    /// the segment from the scaled state there (which always fits on a landing piece);
+    /// resuming, the quickest move from that state to rest at the segment's end (as the
+    /// nominal motion is there), or that stop where the move would leave the segment.
+    fn landing_switch(&self, traj: &WaypointTrajectory, tau: f64) -> Option<LineMotion> {
+        let j = self.land?;
+        let p = traj.piece(j);
+        let target = p.t0 - self.s0;
+        let hi = tau.min(self.scale.duration());
+        if self.scale.at(hi).p < target {
+            return None;
+        }
+        // The path time s0 + scale.p is monotone (σ ≥ 0): bisect for the crossing.
+        let (mut lo, mut hi) = (0.0, hi);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if self.scale.at(mid).p < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let st = self.scale.at(hi);
+        let (sg, sd) = (st.v.clamp(0.0, 1.0), st.a);
+        let nom = p.profile.at(0.0);
+        let now = Pva {
+            p: nom.p,
+            v: nom.v * sg,
+            a: nom.a * sg * sg + nom.v * sd,
+        };
+        let resumed = (self.phase == PathPhase::Resuming)
+            .then(|| one_joint(traj, j, now, p.profile.last()))
+            .flatten()
+            .filter(|prof| {
+                let (lo, hi) = prof.position_range();
+                let tol = 1e-12 * (p.back + p.reach).max(1.0);
+                lo >= -p.back - tol && hi <= p.reach + tol
+            });
+        let mut lm = match resumed {
+            Some(prof) => LineMotion {
+                piece: j,
+                prof,
+                tau: 0.0,
+                to_corner: false,
+            },
+            None => line_stop(traj, j, now),
+        };
+        lm.tau = tau - hi;
+        Some(lm)
     }
 
     /// The joint positions where the motion would come to rest if braked now.
@@ -602,6 +670,12 @@ impl PathTimer {
             );
             return;
         }
+        if t.phase == PathPhase::Braking
+            && let Some(lm) = t.landing_switch(traj, t.scale.duration())
+        {
+            on_line(lm.piece, lm.prof.last().p, out);
+            return;
+        }
         let s = match t.phase {
             PathPhase::Braking => (t.s0 + t.scale.last().p).min(traj.rest_after(t.s)),
             _ => t.s,
@@ -635,7 +709,7 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
 /// from there is a restart through the corner's waypoint.
 fn fits(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
     let p = traj.piece(stop.piece);
-    p.full || stop.prof.last().p <= p.reach
+    p.lands || stop.prof.last().p <= p.reach
 }
 
 /// True when a 1-D stop from a motion headed for the segment's far waypoint ends before it
@@ -659,13 +733,13 @@ fn restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<LineMotion>
 /// there by stopping on its corner.
 fn corner_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<LineMotion> {
     let p = traj.piece(i);
-    if p.stop[1] <= 0.0 || p.full {
+    if p.stop[1] <= 0.0 || p.lands {
         return None;
     }
     let prof = one_joint(
         traj,
         i,
-        from,
+        rest_at(from),
         Pva {
             p: p.reach,
             ..Pva::default()
@@ -679,15 +753,25 @@ fn corner_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<Line
     })
 }
 
-/// The time-optimal 1-D motion from rest at arc length `from` to `to` along line piece `i`'s
-/// segment, under the segment's full limits.
-fn one_joint(traj: &WaypointTrajectory, i: usize, from: f64, to: Pva) -> Option<Profile> {
+/// Rest at arc length `r`.
+fn rest_at(r: f64) -> Pva {
+    Pva {
+        p: r,
+        ..Pva::default()
+    }
+}
+
+/// The time-optimal 1-D motion from `from` to `to` along line piece `i`'s segment (in its arc
+/// length), under the segment's full limits.
+fn one_joint(traj: &WaypointTrajectory, i: usize, from: Pva, to: Pva) -> Option<Profile> {
     let p = traj.piece(i);
     let mut inp = Input {
         dofs: 1,
         ..Input::default()
     };
-    inp.current.position[0] = from;
+    inp.current.position[0] = from.p;
+    inp.current.velocity[0] = from.v;
+    inp.current.acceleration[0] = from.a;
     inp.target.position[0] = to.p;
     inp.target.velocity[0] = to.v;
     inp.target.acceleration[0] = to.a;
@@ -720,9 +804,9 @@ fn line_restart(traj: &WaypointTrajectory, i: usize, from: f64) -> Option<Profil
     };
     // Rest to rest within valid limits (a full piece was planned with them) cannot fail; a
     // restart into a moving target may, and then time-scaling takes over.
-    let prof = one_joint(traj, i, from, target)?;
+    let prof = one_joint(traj, i, rest_at(from), target)?;
     let (lo, hi) = prof.position_range();
-    (p.full || (lo >= from - 1e-12 && hi <= end.p + 1e-12)).then_some(prof)
+    (p.lands || (lo >= from - 1e-12 && hi <= end.p + 1e-12)).then_some(prof)
 }
 
 /// The largest D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k` over the
@@ -775,4 +859,149 @@ fn scale_limits(traj: &WaypointTrajectory, peaks: impl Fn(usize) -> [f64; 3]) ->
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::otg::types::Limits;
+    use crate::otg::waypoints::{WaypointInput, polyline_distance};
+
+    const DT: f64 = 1e-3;
+
+    /// Three waypoints, one 90° corner after a long segment: the second segment's line piece
+    /// lands on the end.
+    fn corner_path() -> (WaypointInput, Box<WaypointTrajectory>) {
+        let mut inp = WaypointInput {
+            dofs: 2,
+            count: 3,
+            delta: 0.01,
+            limits: Limits {
+                max_velocity: [1.0; MAX_DOFS],
+                max_acceleration: [2.0; MAX_DOFS],
+                max_jerk: [20.0; MAX_DOFS],
+            },
+            ..WaypointInput::default()
+        };
+        inp.waypoints[1][0] = 2.0;
+        inp.waypoints[2][0] = 2.0;
+        inp.waypoints[2][1] = 0.3;
+        let mut traj = Box::<WaypointTrajectory>::default();
+        WaypointTrajectory::plan(&inp, &mut traj).unwrap();
+        (inp, traj)
+    }
+
+    /// Checks a state against the full limits (the jerk from the acceleration's change over
+    /// the tick) and the corridor.
+    fn check(inp: &WaypointInput, st: &KinState, prev: &KinState, what: &str) {
+        let l = &inp.limits;
+        for k in 0..inp.dofs {
+            let tol = 1.0 + 1e-9;
+            assert!(st.velocity[k].abs() <= l.max_velocity[k] * tol, "{what}: v");
+            assert!(
+                st.acceleration[k].abs() <= l.max_acceleration[k] * tol,
+                "{what}: a"
+            );
+            let jerk = (st.acceleration[k] - prev.acceleration[k]) / DT;
+            assert!(
+                jerk.abs() <= l.max_jerk[k] * tol + 1e-6,
+                "{what}: jerk {jerk}"
+            );
+        }
+        let wp = &inp.waypoints[..inp.count];
+        let dev = polyline_distance(inp.dofs, &inp.weights, wp, &st.position);
+        assert!(dev <= inp.delta, "{what}: deviation {dev}");
+    }
+
+    /// Runs until at rest or finished, checking every tick; the last state.
+    fn run(
+        t: &mut PathTimer,
+        traj: &WaypointTrajectory,
+        inp: &WaypointInput,
+        what: &str,
+    ) -> KinState {
+        let mut prev = t.state(traj);
+        for _ in 0..100_000 {
+            if t.is_at_rest() {
+                return prev;
+            }
+            let st = t.advance(traj, DT);
+            check(inp, &st, &prev, what);
+            prev = st;
+        }
+        panic!("{what}: never rests");
+    }
+
+    /// A time-scaled brake (and the time-scaled resume from where it rests) forced at every
+    /// tick of the corner: where it reaches the landing piece (planned at the full limits,
+    /// no reserve) it turns into a 1-D motion along the segment, within the full limits and
+    /// the corridor, and rests where `rest_point` predicted.
+    #[test]
+    fn time_scaling_that_reaches_a_landing_piece_turns_one_dimensional_within_the_limits() {
+        let (inp, traj) = corner_path();
+        let land = (0..traj.pieces())
+            .find(|&j| traj.piece(j).lands && !traj.piece(j).full)
+            .unwrap();
+        let t_land = traj.piece(land).t0;
+        let ticks = (traj.duration() / DT) as usize;
+        let (mut braked, mut resumed) = (0, 0);
+        for k in 1..ticks {
+            let mut t = PathTimer::new(&traj);
+            for _ in 0..k {
+                t.advance(&traj, DT);
+            }
+            if t.s >= t_land || traj.is_rest(t.s) {
+                break;
+            }
+            // Force time-scaling where `brake` would choose a 1-D stop ahead.
+            (t.d, t.e) = t.fit_scale(&traj, false);
+            t.start_scale(&traj, 0.0);
+            t.phase = PathPhase::Braking;
+            let mut predicted = [0.0; MAX_DOFS];
+            t.rest_point(&traj, &mut predicted);
+            let st = run(&mut t, &traj, &inp, &format!("brake at tick {k}"));
+            for j in 0..inp.dofs {
+                assert!(
+                    (st.position[j] - predicted[j]).abs() < 1e-9,
+                    "tick {k}: rest point"
+                );
+            }
+            if t.line.is_some() {
+                braked += 1;
+                continue;
+            }
+            // Held by time-scaling before the landing piece: the resume time-scales too.
+            t.resume(&traj);
+            assert_eq!(
+                t.phase,
+                PathPhase::Resuming,
+                "tick {k}: a time-scaled resume"
+            );
+            let mut prev = t.state(&traj);
+            let mut switched = false;
+            for _ in 0..100_000 {
+                if t.is_finished() {
+                    break;
+                }
+                let st = t.advance(&traj, DT);
+                check(&inp, &st, &prev, &format!("resume after tick {k}"));
+                prev = st;
+                switched |= t.line.is_some() && t.phase == PathPhase::Resuming;
+            }
+            assert!(t.is_finished(), "tick {k}: the resume never finishes");
+            resumed += usize::from(switched);
+            for j in 0..inp.dofs {
+                assert!(
+                    (prev.position[j] - inp.waypoints[2][j]).abs() < 1e-9,
+                    "tick {k}: end"
+                );
+            }
+        }
+        eprintln!("{braked} brakes and {resumed} resumes switched on the landing piece");
+        assert!(
+            braked > 0 && resumed > 0,
+            "{braked} brakes and {resumed} resumes switched"
+        );
+    }
 }

@@ -64,9 +64,11 @@
 //! reserve 0.05). The reserve is what lets [`super::path_timer::PathTimer`] brake them by
 //! time-scaling within the limits, which it does only as a last resort: it brakes with 1-D
 //! stops along line pieces at the full limits wherever it can, which need no reserve. A line
-//! piece between two stops (or the ends) is planned at the full limits. So a path of two
-//! waypoints takes exactly as long as one `motion::Line`, and the corner choice weighs a
-//! stop's full-limit segments against a corner piece's reserve.
+//! piece that ends at rest (on a stop or the last waypoint, from rest or from a corner) is
+//! planned at the full limits: a 1-D stop along it always fits, and a time-scaled motion
+//! that reaches it turns into a 1-D one there. So a path of two waypoints takes exactly as
+//! long as one `motion::Line`, and the corner choice weighs a stop's full-limit segments
+//! against a corner piece's reserve.
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
@@ -232,6 +234,10 @@ pub(crate) struct Piece {
     /// A line piece from rest to rest, planned at the full limits `scalar` (no braking
     /// reserve): the path timer brakes it as a 1-D stop along its segment.
     pub(crate) full: bool,
+    /// A line piece that ends at rest (a full one, or one that *lands* from a corner on the
+    /// next stop or the path's end), planned at the full limits: the path timer never
+    /// time-scales it; a 1-D stop along it always fits.
+    pub(crate) lands: bool,
     /// The scalar (v, a, j) limits of a line piece's profile.
     pub(crate) scalar: [f64; 3],
     /// A line piece's full scalar limits, without the reserve: those of a 1-D stop along
@@ -256,6 +262,7 @@ impl Default for Piece {
             start2: Pva::default(),
             jerk2: 0.0,
             full: false,
+            lands: false,
             scalar: [0.0; 3],
             stop: [0.0; 3],
             back: 0.0,
@@ -467,10 +474,11 @@ impl ChainInput<'_> {
         }
     }
 
-    /// The scalar limits of segment `i`'s line piece: the full limits from rest to rest (it is
-    /// braked along its segment, which needs no reserve), else with the reserve.
-    fn limits(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> [f64; 3] {
-        if *from == REST && *to == REST {
+    /// The scalar limits of segment `i`'s line piece: the full limits when it ends at rest
+    /// (from rest or from a corner; it is braked along its segment, which needs no reserve),
+    /// else with the reserve.
+    fn limits(&self, i: usize, to: &[f64; 3]) -> [f64; 3] {
+        if *to == REST {
             self.slim_full[i]
         } else {
             self.slim[i]
@@ -491,7 +499,7 @@ impl ChainInput<'_> {
         if from[2] != 0.0 || to[2] != 0.0 {
             return from[0] + to[0] < self.len[i];
         }
-        let [_, amax, jmax] = self.limits(i, from, to);
+        let [_, amax, jmax] = self.limits(i, to);
         let need = min_distance(from[1], to[1], amax, jmax) * (1.0 + 1e-9) + from[0] + to[0];
         need <= self.len[i] * (1.0 - 1e-12)
     }
@@ -511,7 +519,7 @@ impl ChainInput<'_> {
         }
         let len = self.len[i];
         let rem = len - from[0] - to[0];
-        let prof = match line_profile(rem, from, to, self.limits(i, from, to), one) {
+        let prof = match line_profile(rem, from, to, self.limits(i, to), one) {
             Ok(p) => p,
             // An overlap corner's end state may not be reachable at all: no such line piece.
             Err(_) if from[2] != 0.0 || to[2] != 0.0 => return Ok(None),
@@ -528,7 +536,7 @@ impl ChainInput<'_> {
     /// the speed change does not fit (the line piece is then checked in full).
     fn line_lower_bound(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> f64 {
         let rem = self.len[i] - from[0] - to[0];
-        let [vmax, amax, _] = self.limits(i, from, to);
+        let [vmax, amax, _] = self.limits(i, to);
         let (va, vb) = (from[1], to[1]);
         if rem <= 0.0 || amax <= 0.0 || !amax.is_finite() {
             return 0.0;
@@ -1268,12 +1276,13 @@ impl WaypointTrajectory {
                     what: "line piece leaves its segment",
                 })?;
             let full = from == REST && to == REST;
+            let lands = to == REST;
             let pk = prof.peaks();
             for k in 0..dofs {
                 for m in 0..3 {
                     let x = pk[m] * e[k].abs();
                     out.peak[m][k] = out.peak[m][k].max(x);
-                    if !full {
+                    if !lands {
                         out.scaled_peak[m][k] = out.scaled_peak[m][k].max(x);
                     }
                 }
@@ -1284,7 +1293,8 @@ impl WaypointTrajectory {
                 dir: e,
                 profile: prof,
                 full,
-                scalar: chain.limits(i, &from, &to),
+                lands,
+                scalar: chain.limits(i, &to),
                 stop: slim_full[i],
                 back: from[0],
                 reach: len[i] - from[0],
@@ -1428,6 +1438,17 @@ impl WaypointTrajectory {
         lo
     }
 
+    /// The landing line piece (one that ends at rest coming from a corner) that time-scaling
+    /// from path time `t` would run into before the next rest point: the first line piece
+    /// ending at rest that starts after `t`, unless it is a full one (which starts on a rest
+    /// point, where time-scaling ends anyway).
+    pub(crate) fn landing_after(&self, t: f64) -> Option<usize> {
+        let first = self.locate(t);
+        let j = (first..self.n).find(|&j| self.pieces[j].lands && self.pieces[j].t0 > t)?;
+        let p = &self.pieces[j];
+        (!p.full && p.t0 < self.rest_after(t)).then_some(j)
+    }
+
     /// Number of pieces.
     pub(crate) fn pieces(&self) -> usize {
         self.n
@@ -1516,9 +1537,9 @@ impl WaypointTrajectory {
         [self.peak[0][k], self.peak[1][k], self.peak[2][k]]
     }
 
-    /// Largest |q'|, |q''|, |q'''| of joint `k` over the pieces that are braked by
-    /// time-scaling: blends and the line pieces next to them (planned with the reserve).
-    /// The full line pieces between two stops are left out: they are braked along their
+    /// Largest |q'|, |q''|, |q'''| of joint `k` over the pieces that may be braked by
+    /// time-scaling: corner pieces and the line pieces next to them (planned with the
+    /// reserve). The line pieces that end at rest are left out: they are braked along their
     /// segment.
     pub fn scaled_peaks(&self, k: usize) -> [f64; 3] {
         let k = k.min(MAX_DOFS - 1);
