@@ -3,8 +3,8 @@
 //! generator's own bookkeeping:
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
 //!   segment). The issue's target is ≤ 0.8×; with the world's δ = 0.002 the median meets
-//!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.78
-//!   and max ≤ 0.85 (measured 0.772 and 0.842), and the figures are printed. Every plan is at
+//!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.775
+//!   and max ≤ 0.845 (measured 0.771 and 0.840), and the figures are printed. Every plan is at
 //!   most as long as stopping at every waypoint;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
@@ -296,16 +296,30 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         dev_ratio = dev_ratio.max(worst / DELTA);
     }
     let max = ratios.iter().cloned().fold(0.0, f64::max);
+    let over: Vec<String> = ratios
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r > 0.8)
+        .map(|(seed, r)| format!("seed {seed} {r:.3}"))
+        .collect();
     let med = median(&mut ratios);
     eprintln!(
         "duration ratio to stop-at-every-waypoint: median {med:.3}, max {max:.3}; \
-         max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners"
+         max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners; \
+         {} of {} above 0.8: {}",
+        over.len(),
+        ratios.len(),
+        over.join(", ")
     );
-    // Regression bounds over the measured 0.772 (median; the issue's target is 0.8) and
-    // 0.842 (max): 0.8 is not met on every polyline at this δ (docs/otg.md). Before: 0.788
-    // / 0.855 without the leading and trailing staggered corners, 0.843 / 0.887 with ramp
-    // corners, 0.922 / 1.000 with blends and stops only.
-    assert!(med <= 0.78 && max <= 0.85, "ratio median {med}, max {max}");
+    // Regression bounds over the measured 0.771 (median; the issue's target is 0.8) and
+    // 0.840 (max): 0.8 is not met on every polyline at this δ (docs/otg.md). Before: 0.772
+    // / 0.842 with the landing line pieces at the reserve, 0.788 / 0.855 without the leading
+    // and trailing staggered corners, 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with
+    // blends and stops only.
+    assert!(
+        med <= 0.775 && max <= 0.845,
+        "ratio median {med}, max {max}"
+    );
 }
 
 /// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,

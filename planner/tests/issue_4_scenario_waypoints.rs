@@ -3,8 +3,9 @@
 //! setup's limits, corridor δ and weights. Checked independently of the generator's own
 //! bookkeeping: the deviation from the polyline by dense sampling, v, a and finite-difference
 //! jerk at 1 kHz, and the exact final state. The duration against stopping at every waypoint
-//! (the executor's `motion::Line` per segment) is printed, not asserted: at this δ the
-//! issue's 0.8× is not met (docs/otg.md).
+//! (the executor's `motion::Line` per segment) is printed, and on every leg that turns it is
+//! held to the 0.8× (measured 0.683, 0.798 and 0.740; docs/otg.md). A straight leg
+//! takes exactly as long as one `Line`.
 #![allow(clippy::unwrap_used)]
 
 use controller::motion::{JointLimits as LineLimits, Line};
@@ -135,6 +136,17 @@ fn scenario_paths_blend_inside_the_corridor_and_the_limits() {
             assert!(
                 worst_lim <= 1.0 + 1e-9,
                 "{} {}: limits {worst_lim}",
+                sc.name,
+                leg.name
+            );
+            let ratio = traj.duration() / stop_go;
+            assert!(
+                if c > 0 {
+                    ratio <= 0.8
+                } else {
+                    (ratio - 1.0).abs() <= 1e-9
+                },
+                "{} {}: {ratio} of stopping at every waypoint",
                 sc.name,
                 leg.name
             );

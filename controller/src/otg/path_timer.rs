@@ -17,8 +17,8 @@
 //! rest; on another line piece it rejoins the nominal trajectory at the piece's end in its
 //! moving state, or restarts through the corner's waypoint (docs/otg.md).
 //!
-//! **Time-scaling** as the last resort (corner pieces and the line pieces next to them are
-//! planned with the braking reserve for it). The timer plays the nominal trajectory `q(s)` at path
+//! **Time-scaling** as the last resort (corner pieces and the line pieces next to them that
+//! do not end at rest are planned with the braking reserve for it). The timer plays the nominal trajectory `q(s)` at path
 //! time `s(t)` with the time-scale `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ
 //! to 0 with the time-optimal jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming
 //! brings it back to 1 the same way. The joint state is
@@ -39,6 +39,14 @@
 //! and a time-scaled resume that reaches one runs on at σ = 1 from there. So time-scaling
 //! never runs into a full line piece, and a brake started near a stop rests no later than
 //! the stop.
+//!
+//! **At landing pieces.** A line piece that comes from a corner and ends at rest (on a stop
+//! or the path's end) is planned at the full limits, so it is never time-scaled either. A
+//! time-scaled brake or resume that reaches its start turns there into a 1-D motion along
+//! its segment from the scaled state: the quickest stop, which is also the shortest (from
+//! any state of the piece's own motion, itself a stop under the same limits, it ends before
+//! the segment's end; from the slower scaled states the tests reach it does too), or the
+//! quickest move to rest at the segment's end. `rest_point` predicts the same.
 //!
 //! # Performance
 //! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation.

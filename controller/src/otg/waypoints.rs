@@ -192,8 +192,8 @@ pub struct WaypointInput {
     /// Corridor weights w_k ≥ 0 of the norm `sqrt(Σ (w_k Δq_k)²)`.
     pub weights: Joints,
     /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
-    /// [0.01, 0.9], on the pieces that may be time-scaled (blends and the line pieces next to
-    /// them); default 0.05. Larger is a quicker time-scaled brake and resume, and a slower
+    /// [0.01, 0.9], on the pieces that may be time-scaled (corner pieces and the line pieces
+    /// next to them that do not end at rest); default 0.05. Larger is a quicker time-scaled brake and resume, and a slower
     /// nominal trajectory.
     pub brake_reserve: f64,
 }
