@@ -254,6 +254,13 @@ pub struct OverlapCorner {
     pub t_out: f64,
     /// Window duration, in `[max(t_in, t_out), t_in + t_out]`.
     pub window: f64,
+    /// Zero, or for a *boosted* corner the peaks (deceleration, acceleration) the two
+    /// motions reach inside the window: over `t_out` the incoming deceleration ramps from
+    /// `a_in` to `peaks[0]` while the outgoing acceleration ramps from 0 to `peaks[1]`, then
+    /// over `t_in` the first ramps to 0 and the second to `a_out`. Where the two nearly
+    /// cancel on every joint (a shallow turn) the joint box has room for more than either
+    /// line's own limit.
+    pub peaks: [f64; 2],
 }
 
 /// One phase of a two-motion corner ([`TwoMotion`]): both motions at constant jerk.
@@ -282,6 +289,7 @@ impl OverlapCorner {
             t_in: t,
             t_out: t,
             window: t,
+            peaks: [0.0; 2],
         }
     }
 
@@ -293,6 +301,41 @@ impl OverlapCorner {
             t_in,
             t_out,
             window: t_in + t_out,
+            peaks: [0.0; 2],
+        }
+    }
+
+    /// A boosted corner (see [`OverlapCorner::boost`]): `t_out` is the first phase, `t_in`
+    /// the second.
+    pub fn boosted(
+        a_in: f64,
+        a_out: f64,
+        peaks: [f64; 2],
+        t_first: f64,
+        t_second: f64,
+    ) -> OverlapCorner {
+        OverlapCorner {
+            a_in,
+            a_out,
+            t_in: t_second,
+            t_out: t_first,
+            window: t_first + t_second,
+            peaks,
+        }
+    }
+
+    fn is_boosted(&self) -> bool {
+        self.peaks[0] > 0.0
+    }
+
+    /// The incoming motion's speed where the window starts.
+    fn entry_speed(&self) -> f64 {
+        let (a, t) = (self.a_in, self.t_in);
+        if self.is_boosted() {
+            let px = self.peaks[0];
+            0.5 * (a + px) * self.t_out + 0.5 * px * t
+        } else {
+            a * (0.5 * t + self.holds().0)
         }
     }
 
@@ -315,6 +358,9 @@ impl TwoMotion for OverlapCorner {
     fn tail(&self) -> [f64; 3] {
         let (h, _) = self.holds();
         let (a, t) = (self.a_in, self.t_in);
+        if self.is_boosted() {
+            return [self.incoming().last().p, self.entry_speed(), -a];
+        }
         [
             a * (t * t / 6.0 + 0.5 * t * h + 0.5 * h * h),
             a * (0.5 * t + h),
@@ -325,6 +371,10 @@ impl TwoMotion for OverlapCorner {
     /// Distance after the corner, speed and acceleration along the outgoing segment where
     /// the window ends.
     fn head(&self) -> [f64; 3] {
+        if self.is_boosted() {
+            let end = self.outgoing().last();
+            return [end.p, end.v, end.a];
+        }
         let (_, h) = self.holds();
         let (a, t) = (self.a_out, self.t_out);
         [
@@ -337,11 +387,20 @@ impl TwoMotion for OverlapCorner {
     /// The incoming motion over the window as a 1-D profile of the arc length from the
     /// window's start: hold, then the final ramp to rest.
     fn incoming(&self) -> Profile {
-        let [_, v, a] = self.tail();
-        let mut p = Profile::new(Pva { p: 0.0, v, a });
+        let mut p = Profile::new(Pva {
+            p: 0.0,
+            v: self.entry_speed(),
+            a: -self.a_in,
+        });
         // Two pushes into an empty profile cannot exhaust its capacity.
-        let _ = p.push(0.0, self.holds().0);
-        let _ = p.push(self.a_in / self.t_in, self.t_in);
+        if self.is_boosted() {
+            let peak = self.peaks[0];
+            let _ = p.push(-(peak - self.a_in) / self.t_out, self.t_out);
+            let _ = p.push(peak / self.t_in, self.t_in);
+        } else {
+            let _ = p.push(0.0, self.holds().0);
+            let _ = p.push(self.a_in / self.t_in, self.t_in);
+        }
         p
     }
 
@@ -350,6 +409,12 @@ impl TwoMotion for OverlapCorner {
     fn outgoing(&self) -> Profile {
         let mut p = Profile::new(Pva::default());
         // Two pushes into an empty profile cannot exhaust its capacity.
+        if self.is_boosted() {
+            let peak = self.peaks[1];
+            let _ = p.push(peak / self.t_out, self.t_out);
+            let _ = p.push(-(peak - self.a_out) / self.t_in, self.t_in);
+            return p;
+        }
         let _ = p.push(self.a_out / self.t_out, self.t_out);
         let _ = p.push(0.0, self.holds().1);
         p
@@ -626,12 +691,16 @@ mod tests {
         assert!((corner_distance(&g, -0.5, 0.0) - 0.1).abs() < 1e-15);
     }
 
-    /// A ramp corner, a staggered one with unequal ramps, and accelerating blends (speeding
+    /// A ramp corner, a staggered one with unequal ramps, two boosted ones and accelerating
+    /// blends (speeding
     /// up with a hold at the peak of g', slowing down without).
     fn two_motion_corners() -> Vec<Box<dyn TwoMotion>> {
         let mut out: Vec<Box<dyn TwoMotion>> = vec![
             Box::new(OverlapCorner::ramp(2.5, 3.0, 0.25)),
             Box::new(OverlapCorner::staggered(2.0, 1.5, 0.3, 0.2)),
+            // Boosted above both lines' values, and with peaks below them.
+            Box::new(OverlapCorner::boosted(2.0, 1.5, [3.0, 2.5], 0.2, 0.3)),
+            Box::new(OverlapCorner::boosted(2.0, 1.5, [1.0, 0.8], 0.15, 0.25)),
         ];
         let speeding = AccelBlend::new(0.3, 0.8, 2.0, 20.0).unwrap();
         assert!(speeding.hold > 0.0);

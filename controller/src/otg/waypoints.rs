@@ -85,6 +85,8 @@ use super::profile::{Profile, Pva, cubic_peaks};
 use super::sync::{Trajectory, calculate};
 use super::types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError};
 
+pub static TMP_CHOSEN: [core::sync::atomic::AtomicUsize; 32] =
+    [const { core::sync::atomic::AtomicUsize::new(0) }; 32];
 /// Capacity of a waypoint sequence.
 pub const MAX_WAYPOINTS: usize = 256;
 /// Capacity of pieces: one line per segment and up to [`MAX_PHASES`] corner pieces per
@@ -113,11 +115,22 @@ const OVERLAPS: [(Shape, f64); NOVERLAPS] = [
     (Shape::Lead, 0.8),
     (Shape::Trail, 1.0),
     (Shape::Trail, 0.8),
+    (Shape::Boost(1.0, 1.0), 1.0),
+    (Shape::Boost(1.0, 1.0), 0.7),
+    (Shape::BoostHalf, 1.0),
+    (Shape::Boost(1.0, 0.5), 1.0),
+    (Shape::Boost(0.5, 1.0), 1.0),
+    (Shape::BoostIn, 1.0),
+    (Shape::BoostIn, 0.8),
+    (Shape::BoostOut, 1.0),
+    (Shape::BoostOut, 0.8),
 ];
 /// Number of overlap-corner candidates per corner.
-const NOVERLAPS: usize = 8;
+const NOVERLAPS: usize = 17;
 /// Bisection steps for the largest acceleration fraction of an overlap corner.
 const OVERLAP_BISECTIONS: usize = 14;
+/// The most a boosted corner multiplies its accelerations by inside its window.
+const BOOST_CAP: f64 = 4.0;
 /// Accelerating-blend candidates: the path acceleration through the corner as a fraction
 /// of the smaller scalar acceleration of the two segments, each at the largest entry speed
 /// that fits. The harder braking one (−0.6) takes the planner's negative_joint_goal leg
@@ -840,6 +853,17 @@ enum Shape {
     Lead,
     /// The same with the roles swapped.
     Trail,
+    /// A boosted corner ([`OverlapCorner::boosted`]) between lines at the fraction of their
+    /// scalar limits, its middle state at the largest multiple (up to [`BOOST_CAP`]) of
+    /// (w_in·a_in, w_out·a_out) that every joint allows: above both lines' values on a
+    /// shallow turn, below them on a sharp one.
+    Boost(f64, f64),
+    /// The same with weights 1, halfway from the lines' values to that multiple.
+    BoostHalf,
+    /// Boosted with the outgoing (incoming) peak at its line's value and the other as large
+    /// as every joint allows (up to [`BOOST_CAP`] times its line's).
+    BoostIn,
+    BoostOut,
 }
 
 /// The overlap corner of shape `shape` at corner `c` (between segments `c` and `c + 1`)
@@ -878,43 +902,105 @@ fn overlap_corner(
         Shape::Staggered => {
             // When the outgoing ramp ends both accelerations are at full size: on the
             // joints that reverse they add.
-            let mut share: f64 = 1.0;
-            for k in 0..input.dofs {
-                let sum = (lout[1] * e2[k] - lin[1] * e1[k]).abs();
-                if sum > 0.0 {
-                    share = share.min(alpha * l.max_acceleration[k] / sum);
-                }
-            }
+            let share = box_scale(input, e1, e2, lin[1], lout[1], 1.0);
             let (a_in, a_out) = (f * share * lin[1], f * share * lout[1]);
             OverlapCorner::staggered(a_in, a_out, a_in / lin[2], a_out / lout[2])
         }
         Shape::Lead | Shape::Trail => {
             // One motion at the fraction of its scalar limit, the other as large as every
-            // joint allows while both hold: |a_out·e2_k − a_in·e1_k| ≤ A_k. Zero fits, so
-            // only the upper end of that interval binds.
-            let lead = shape == Shape::Lead;
-            let (fixed, e_fixed, e_free, cap_free) = if lead {
-                (f * lin[1], e1, e2, lout[1])
+            // joint allows while both hold.
+            let free = if shape == Shape::Lead {
+                box_free(input, f * lin[1], e1, e2, lout[1])
             } else {
-                (f * lout[1], e2, e1, lin[1])
+                box_free(input, f * lout[1], e2, e1, lin[1])
             };
-            let mut free = cap_free;
-            for k in 0..input.dofs {
-                let (c, cap, d) = (fixed * e_fixed[k], alpha * l.max_acceleration[k], e_free[k]);
-                if d > 0.0 {
-                    free = free.min((c + cap) / d);
-                } else if d < 0.0 {
-                    free = free.min((c - cap) / d);
-                }
-            }
             if free.is_nan() || free <= 0.0 {
                 return None;
             }
-            let (a_in, a_out) = if lead { (fixed, free) } else { (free, fixed) };
+            let (a_in, a_out) = if shape == Shape::Lead {
+                (f * lin[1], free)
+            } else {
+                (free, f * lout[1])
+            };
             OverlapCorner::staggered(a_in, a_out, a_in / lin[2], a_out / lout[2])
+        }
+        Shape::Boost(..) | Shape::BoostHalf | Shape::BoostIn | Shape::BoostOut => {
+            // The lines at the fraction of their scalar limits, the window's middle state
+            // on the joint box.
+            let (a_in, a_out) = (f * lin[1], f * lout[1]);
+            let peaks = match shape {
+                Shape::Boost(w_in, w_out) => {
+                    let (x, y) = (w_in * a_in, w_out * a_out);
+                    let s = box_scale(input, e1, e2, x, y, BOOST_CAP);
+                    [s * x, s * y]
+                }
+                Shape::BoostHalf => {
+                    let s = 0.5 * (1.0 + box_scale(input, e1, e2, a_in, a_out, BOOST_CAP));
+                    [s * a_in, s * a_out]
+                }
+                Shape::BoostIn => [box_free(input, a_out, e2, e1, BOOST_CAP * a_in), a_out],
+                _ => [a_in, box_free(input, a_in, e1, e2, BOOST_CAP * a_out)],
+            };
+            let [px, py] = peaks;
+            // Each phase's jerk on joint k is its change of acceleration over the phase:
+            // the phase lasts as long as the joint with the largest change needs.
+            let (mut t1, mut t2) = (0.0f64, 0.0f64);
+            for k in 0..input.dofs {
+                let jl = alpha * l.max_jerk[k];
+                t1 = t1.max((py * e2[k] - (px - a_in) * e1[k]).abs() / jl);
+                t2 = t2.max((px * e1[k] - (py - a_out) * e2[k]).abs() / jl);
+            }
+            let positive = px > 0.0 && py > 0.0 && t1 > 0.0 && t2 > 0.0;
+            if !positive {
+                return None;
+            }
+            OverlapCorner::boosted(a_in, a_out, peaks, t1, t2)
         }
     };
     two_motion_fits(input, e1, e2, lin, lout, geom, &r).then_some(r)
+}
+
+/// The largest s in [0, `cap`] with `|s·(a_out·e2_k − a_in·e1_k)| ≤ (1 − reserve)·amax_k` on
+/// every joint: how far the accelerations `a_in` (decelerating along e1) and `a_out` (along
+/// e2) scale together when both are at full size.
+fn box_scale(
+    input: &WaypointInput,
+    e1: &Joints,
+    e2: &Joints,
+    a_in: f64,
+    a_out: f64,
+    cap: f64,
+) -> f64 {
+    let alpha = 1.0 - input.brake_reserve;
+    let mut s = cap;
+    for k in 0..input.dofs {
+        let sum = (a_out * e2[k] - a_in * e1[k]).abs();
+        if sum > 0.0 {
+            s = s.min(alpha * input.limits.max_acceleration[k] / sum);
+        }
+    }
+    s
+}
+
+/// The largest x in [0, `cap`] with `|x·e_free_k − fixed·e_fixed_k| ≤ (1 − reserve)·amax_k` on
+/// every joint: one motion's acceleration beside the other's `fixed` one (with `fixed` within
+/// its own line's limits zero fits, so only the upper end of that interval binds).
+fn box_free(input: &WaypointInput, fixed: f64, e_fixed: &Joints, e_free: &Joints, cap: f64) -> f64 {
+    let alpha = 1.0 - input.brake_reserve;
+    let mut free = cap;
+    for k in 0..input.dofs {
+        let (c, a, d) = (
+            fixed * e_fixed[k],
+            alpha * input.limits.max_acceleration[k],
+            e_free[k],
+        );
+        if d > 0.0 {
+            free = free.min((c + a) / d);
+        } else if d < 0.0 {
+            free = free.min((c - a) / d);
+        }
+    }
+    free
 }
 
 /// Whether the two-motion corner `r` between unit directions `e1`, `e2` (scalar limits
@@ -1247,6 +1333,13 @@ impl WaypointTrajectory {
         }
         let mut turn = [Turn::Stop; MAX_WAYPOINTS];
         let total = chain.choose(&cand, &mut turn, &mut one)?;
+        if build {
+            for c in 0..out.corners {
+                if let Some(m) = cand[c].iter().position(|t| *t == turn[c]) {
+                    TMP_CHOSEN[m].fetch_add(1, core::sync::atomic::Ordering::Relaxed);
+                }
+            }
+        }
         if !build {
             return Ok(total);
         }
