@@ -228,7 +228,7 @@ pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
 /// - Y, the outgoing motion, ramps its acceleration from zero to `a_out` over `t_out` (jerk
 ///   `a_out/t_out`) from rest on the corner, then holds it.
 ///
-/// Two shapes are used:
+/// Three shapes are used:
 /// - a **ramp corner** (`t_in = t_out = window`): the two ramps run at the same time, so per
 ///   joint the acceleration is a convex combination of the two segments' end accelerations
 ///   and the jerks add;
@@ -237,11 +237,21 @@ pub fn deviation_bound(g: &CornerGeometry, v: f64, phi: &Profile) -> f64 {
 ///   holds its acceleration. The jerks never add; the accelerations do, at full size, when
 ///   the outgoing ramp ends, so on the joints that reverse `a_in·|e1_k| + a_out·|e2_k|` must
 ///   fit within amax_k. It overlaps the two motions twice as long as a ramp corner.
+/// - a **boosted corner** ([`OverlapCorner::boosted`], `window = t_out + t_in`): the middle
+///   state is free instead. Over `t_out` the deceleration ramps from `a_in` to `peaks[0]`
+///   while the outgoing acceleration ramps from zero to `peaks[1]`; over `t_in` the first
+///   ramps to zero and the second to `a_out`. Per joint the acceleration is linear in each
+///   phase, so it stays within amax_k when the middle state does, and the phases are as long
+///   as the joint with the largest change of acceleration needs. On a shallow turn the two
+///   motions nearly cancel on every joint, so the middle state can lie far beyond either
+///   line's own limit (up to 4× in the candidates), which turns the velocity quickly; on a
+///   sharp one it lies below the lines' values, as far out on the joint box as it allows.
+///   The reference optimum's corners have this shape (docs/otg.md, gap 1).
 ///
-/// Both keep the reversing joints' acceleration through the corner instead of ramping it to
+/// All keep the reversing joints' acceleration through the corner instead of ramping it to
 /// zero twice, which is the shape of the time-optimal corners the reference optimizer finds
 /// (docs/otg.md). Per joint the motion is piecewise cubic with breaks at `window − t_in` and
-/// `t_out` ([`OverlapCorner::phases`]), so its peaks are exact ([`cubic_peaks`]).
+/// `t_out` ([`TwoMotion::phases`]), so its peaks are exact ([`cubic_peaks`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct OverlapCorner {
     /// Deceleration of the incoming segment before its final ramp (> 0).
@@ -305,8 +315,8 @@ impl OverlapCorner {
         }
     }
 
-    /// A boosted corner (see [`OverlapCorner::boost`]): `t_out` is the first phase, `t_in`
-    /// the second.
+    /// A boosted corner (see [`OverlapCorner::peaks`]): the first phase lasts `t_first`
+    /// (stored as `t_out`), the second `t_second` (stored as `t_in`).
     pub fn boosted(
         a_in: f64,
         a_out: f64,

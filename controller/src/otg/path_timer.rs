@@ -717,13 +717,22 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
 /// from there is a restart through the corner's waypoint.
 fn fits(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
     let p = traj.piece(stop.piece);
-    p.lands || stop.prof.last().p <= p.reach
+    p.lands || within_segment(traj, stop)
+}
+
+/// True when a 1-D motion never leaves its segment. A quickest stop from a slow state that
+/// decelerates hard (v < a²/2j) passes zero speed and comes back, so its farthest point,
+/// not its end, is what must lie before the waypoint.
+fn within_segment(traj: &WaypointTrajectory, m: &LineMotion) -> bool {
+    let p = traj.piece(m.piece);
+    let (lo, hi) = m.prof.position_range();
+    lo >= -p.back && hi <= p.reach
 }
 
 /// True when a 1-D stop from a motion headed for the segment's far waypoint ends before it
 /// (always, for a time-optimal rest-to-rest motion under the same limits).
 fn fits_before_corner(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
-    stop.prof.last().p <= traj.piece(stop.piece).reach
+    within_segment(traj, stop)
 }
 
 /// `line_restart` as a motion.
@@ -939,6 +948,41 @@ mod tests {
             prev = st;
         }
         panic!("{what}: never rests");
+    }
+
+    /// A quickest stop from a slow, hard-decelerating state passes zero speed and comes back:
+    /// it fits only when its farthest point lies on the segment, wherever it ends.
+    #[test]
+    fn a_stop_that_passes_the_waypoint_and_comes_back_does_not_fit() {
+        let (_, traj) = corner_path();
+        let i = (0..traj.pieces())
+            .find(|&j| traj.piece(j).stop[1] > 0.0 && !traj.piece(j).lands)
+            .unwrap();
+        let p = traj.piece(i);
+        let [_, a, j] = p.stop;
+        // v < a²/2j: the stop overshoots zero speed by about a³/6j² − v·a/j.
+        let now = Pva {
+            p: p.reach - 1e-4,
+            v: 0.2 * a * a / (2.0 * j),
+            a: -a,
+        };
+        let stop = line_stop(&traj, i, now);
+        let (_, hi) = stop.prof.position_range();
+        assert!(
+            stop.prof.last().p <= p.reach && hi > p.reach,
+            "{hi} {}",
+            p.reach
+        );
+        assert!(!fits(&traj, &stop));
+        let inside = line_stop(
+            &traj,
+            i,
+            Pva {
+                p: p.reach - 0.05,
+                ..now
+            },
+        );
+        assert!(fits(&traj, &inside));
     }
 
     /// A time-scaled brake (and the time-scaled resume from where it rests) forced at every

@@ -20,9 +20,11 @@
 //!     incoming motion's last jerk ramp and the outgoing one's first run at the same time;
 //!     in a *staggered corner* the outgoing ramp runs while the incoming motion still holds
 //!     its deceleration, then the incoming ramp while the outgoing one holds its
-//!     acceleration. The joints that reverse keep their acceleration through the corner
-//!     instead of ramping it to zero twice, which makes these the quick way round a sharp
-//!     corner;
+//!     acceleration; in a *boosted corner* both ramp to a middle state on the joint box (far
+//!     beyond either line's limit on a shallow turn, where the two nearly cancel on every
+//!     joint) and then to the lines' values. The joints that reverse keep their acceleration
+//!     through the corner instead of ramping it to zero twice, which makes these the quick
+//!     way round a sharp corner;
 //!   - an *accelerating blend* ([`super::blend::AccelBlend`]): a blend during which the path
 //!     speed keeps changing at a constant rate, between line pieces that end and start with
 //!     that acceleration: the quick way round a shallow corner.
@@ -72,7 +74,7 @@
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
-//! (up to 225 one-joint calculations per segment, fewer after pruning, for each of the two
+//! (up to 576 one-joint calculations per segment, fewer after pruning, for each of the two
 //! choices: corners moved and in place) and the bisections
 //! (see docs/otg.md for the measured 40-waypoint figure). [`WaypointTrajectory::at_time`] is a
 //! binary search over the pieces plus one cubic per joint.
