@@ -3,8 +3,8 @@
 //! generator's own bookkeeping:
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
 //!   segment). The target is ≤ 0.8×; with the world's δ = 0.002 the median meets
-//!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.775
-//!   and max ≤ 0.845 (measured 0.771 and 0.840), and the figures are printed. Every plan is at
+//!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.76
+//!   and max ≤ 0.84 (measured 0.754 and 0.834), and the figures are printed. Every plan is at
 //!   most as long as stopping at every waypoint;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
@@ -311,15 +311,13 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         ratios.len(),
         over.join(", ")
     );
-    // Regression bounds over the measured 0.771 (median; the target is 0.8) and
-    // 0.840 (max): 0.8 is not met on every polyline at this δ (docs/otg.md). Before: 0.772
-    // / 0.842 with the landing line pieces at the reserve, 0.788 / 0.855 without the leading
+    // Regression bounds over the measured 0.754 (median; the target is 0.8) and
+    // 0.834 (max): 0.8 is not met on every polyline at this δ (docs/otg.md). Before: 0.771
+    // / 0.840 without boosted corners, 0.772 / 0.842 with the landing line pieces at the
+    // reserve, 0.788 / 0.855 without the leading
     // and trailing staggered corners, 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with
     // blends and stops only.
-    assert!(
-        med <= 0.775 && max <= 0.845,
-        "ratio median {med}, max {max}"
-    );
+    assert!(med <= 0.76 && max <= 0.84, "ratio median {med}, max {max}");
 }
 
 /// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,
@@ -718,4 +716,21 @@ fn brake_time_sweep() {
     // Measured 1.00 and 1.51 (8.4 and 21 with the whole path's limits), and 0.27 s.
     assert!(pct(&mut ratios, 0.5) < 1.2 && pct(&mut ratios, 0.9) < 2.5);
     assert!(pct(&mut lost, 0.9) < 0.6);
+}
+
+/// Planning keeps its fixed-capacity working arrays on the stack (about 0.6 MiB, measured
+/// with 24 candidates per corner): it must fit well within a spawned thread's default 2 MiB,
+/// such as the executor's preparer. A stack overflow aborts the test binary.
+#[test]
+fn planning_fits_in_a_one_mib_thread_stack() {
+    let duration = std::thread::Builder::new()
+        .stack_size(1 << 20)
+        .spawn(|| {
+            let inp = polyline(12);
+            plan(&inp).duration()
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    assert!(duration > 0.0);
 }

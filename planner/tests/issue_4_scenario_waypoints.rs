@@ -4,7 +4,7 @@
 //! bookkeeping: the deviation from the polyline by dense sampling, v, a and finite-difference
 //! jerk at 1 kHz, and the exact final state. The duration against stopping at every waypoint
 //! (the executor's `motion::Line` per segment) is printed, and on every leg that turns it is
-//! held to the 0.8× (measured 0.683, 0.798 and 0.740; docs/otg.md). A straight leg
+//! held to the 0.8× (measured 0.683, 0.772 and 0.740; docs/otg.md). A straight leg
 //! takes exactly as long as one `Line`.
 #![allow(clippy::unwrap_used)]
 

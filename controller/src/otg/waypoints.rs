@@ -1138,7 +1138,7 @@ impl WaypointTrajectory {
     /// piece could not be built, which the tests cover never happening).
     ///
     /// # Performance
-    /// No allocation. Not for the real-time tick: about 31 ms for 40 waypoints
+    /// No allocation. Not for the real-time tick: about 75 ms for 40 waypoints
     /// (docs/otg.md has the measured figure).
     pub fn plan(input: &WaypointInput, out: &mut WaypointTrajectory) -> Result<(), OtgError> {
         validate_waypoints(input)?;
@@ -1538,10 +1538,15 @@ impl WaypointTrajectory {
     /// ending at rest that starts after `t`, unless it is a full one (which starts on a rest
     /// point, where time-scaling ends anyway).
     pub(crate) fn landing_after(&self, t: f64) -> Option<usize> {
-        let first = self.locate(t);
-        let j = (first..self.n).find(|&j| self.pieces[j].lands && self.pieces[j].t0 > t)?;
-        let p = &self.pieces[j];
-        (!p.full && p.t0 < self.rest_after(t)).then_some(j)
+        // Every line piece that ends at rest ends on a rest point, where the next piece
+        // starts (the pieces' start times and the rest points are the same running sums).
+        let rest = self.rest_after(t);
+        let mut j = self.locate(rest);
+        if j > 0 && self.pieces[j].t0 >= rest {
+            j -= 1;
+        }
+        let p = self.pieces.get(j).filter(|_| j < self.n)?;
+        (p.lands && !p.full && p.t0 > t).then_some(j)
     }
 
     /// Number of pieces.
