@@ -174,19 +174,9 @@ impl PathTimer {
         match &self.line {
             None => self.s,
             Some(lm) => {
-                // The nominal line piece is monotone in its arc length: bisect for the time.
+                // The nominal line piece is monotone in its arc length.
                 let p = traj.piece(lm.piece);
-                let r = lm.now().p;
-                let (mut lo, mut hi) = (0.0, p.profile.duration());
-                for _ in 0..60 {
-                    let mid = 0.5 * (lo + hi);
-                    if p.profile.at(mid).p < r {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                p.t0 + hi
+                p.t0 + time_at(&p.profile, lm.now().p, p.profile.duration())
             }
         }
     }
@@ -594,16 +584,8 @@ impl PathTimer {
         if self.scale.at(hi).p < target {
             return None;
         }
-        // The path time s0 + scale.p is monotone (σ ≥ 0): bisect for the crossing.
-        let (mut lo, mut hi) = (0.0, hi);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if self.scale.at(mid).p < target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
+        // The path time s0 + scale.p is monotone (σ ≥ 0).
+        let hi = time_at(&self.scale, target, hi);
         let st = self.scale.at(hi);
         let (sg, sd) = (st.v.clamp(0.0, 1.0), st.a);
         let nom = p.profile.at(0.0);
@@ -692,6 +674,21 @@ impl PathTimer {
         traj.at_time(s.min(self.duration), &mut q);
         out[..dofs].copy_from_slice(&q.position[..dofs]);
     }
+}
+
+/// The first time in `[0, hi]` at which the nondecreasing position of `prof` reaches
+/// `target` (bisection; `hi` when it does not before).
+fn time_at(prof: &Profile, target: f64, hi: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, hi);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if prof.at(mid).p < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
 }
 
 /// The time-optimal stop of full line piece `i`'s arc length from `now`, under its limits.
