@@ -702,8 +702,7 @@ mod tests {
     }
 
     /// A ramp corner, a staggered one with unequal ramps, two boosted ones and accelerating
-    /// blends (speeding
-    /// up with a hold at the peak of g', slowing down without).
+    /// blends (speeding up with a hold at the peak of g', slowing down without).
     fn two_motion_corners() -> Vec<Box<dyn TwoMotion>> {
         let mut out: Vec<Box<dyn TwoMotion>> = vec![
             Box::new(OverlapCorner::ramp(2.5, 3.0, 0.25)),

@@ -18,10 +18,10 @@
 //! moving state, or restarts through the corner's waypoint (docs/otg.md).
 //!
 //! **Time-scaling** as the last resort (corner pieces and the line pieces next to them that
-//! do not end at rest are planned with the braking reserve for it). The timer plays the nominal trajectory `q(s)` at path
-//! time `s(t)` with the time-scale `σ = ds/dt ∈ [0, 1]`. Running is σ = 1. Braking brings σ
-//! to 0 with the time-optimal jerk-limited transfer under `|σ'| ≤ D`, `|σ''| ≤ E`; resuming
-//! brings it back to 1 the same way. The joint state is
+//! do not end at rest are planned with the braking reserve for it). The timer plays the
+//! nominal trajectory `q(s)` at path time `s(t)` with the time-scale `σ = ds/dt ∈ [0, 1]`.
+//! Running is σ = 1. Braking brings σ to 0 with the time-optimal jerk-limited transfer under
+//! `|σ'| ≤ D`, `|σ''| ≤ E`; resuming brings it back to 1 the same way. The joint state is
 //! - velocity `q'·σ`, within vmax because σ ≤ 1;
 //! - acceleration `q''·σ² + q'·σ'`;
 //! - jerk `q'''·σ³ + 3·q''·σ·σ' + q'·σ''`.
@@ -594,23 +594,19 @@ impl PathTimer {
             v: nom.v * sg,
             a: nom.a * sg * sg + nom.v * sd,
         };
+        // The move ends on the segment's end, within rounding of it.
+        let tol = 1e-12 * (p.back + p.reach).max(1.0);
         let resumed = (self.phase == PathPhase::Resuming)
             .then(|| one_joint(traj, j, now, p.profile.last()))
             .flatten()
-            .filter(|prof| {
-                let (lo, hi) = prof.position_range();
-                let tol = 1e-12 * (p.back + p.reach).max(1.0);
-                lo >= -p.back - tol && hi <= p.reach + tol
-            });
-        let mut lm = match resumed {
-            Some(prof) => LineMotion {
+            .map(|prof| LineMotion {
                 piece: j,
                 prof,
                 tau: 0.0,
                 to_corner: false,
-            },
-            None => line_stop(traj, j, now),
-        };
+            })
+            .filter(|m| within_segment(traj, m, tol));
+        let mut lm = resumed.unwrap_or_else(|| line_stop(traj, j, now));
         lm.tau = tau - hi;
         Some(lm)
     }
@@ -714,22 +710,22 @@ fn line_stop(traj: &WaypointTrajectory, i: usize, now: Pva) -> LineMotion {
 /// from there is a restart through the corner's waypoint.
 fn fits(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
     let p = traj.piece(stop.piece);
-    p.lands || within_segment(traj, stop)
+    p.lands || within_segment(traj, stop, 0.0)
 }
 
-/// True when a 1-D motion never leaves its segment. A quickest stop from a slow state that
-/// decelerates hard (v < a²/2j) passes zero speed and comes back, so its farthest point,
-/// not its end, is what must lie before the waypoint.
-fn within_segment(traj: &WaypointTrajectory, m: &LineMotion) -> bool {
+/// True when a 1-D motion never leaves its segment (by more than `tol`). A quickest stop from
+/// a slow state that decelerates hard (v < a²/2j) passes zero speed and comes back, so its
+/// farthest point, not its end, is what must lie before the waypoint.
+fn within_segment(traj: &WaypointTrajectory, m: &LineMotion, tol: f64) -> bool {
     let p = traj.piece(m.piece);
     let (lo, hi) = m.prof.position_range();
-    lo >= -p.back && hi <= p.reach
+    lo >= -p.back - tol && hi <= p.reach + tol
 }
 
 /// True when a 1-D stop from a motion headed for the segment's far waypoint ends before it
 /// (always, for a time-optimal rest-to-rest motion under the same limits).
 fn fits_before_corner(traj: &WaypointTrajectory, stop: &LineMotion) -> bool {
-    within_segment(traj, stop)
+    within_segment(traj, stop, 0.0)
 }
 
 /// `line_restart` as a motion.

@@ -87,8 +87,6 @@ use super::profile::{Profile, Pva, cubic_peaks};
 use super::sync::{Trajectory, calculate};
 use super::types::{Field, Input, Joints, KinState, Limits, MAX_DOFS, OtgError};
 
-pub static TMP_CHOSEN: [core::sync::atomic::AtomicUsize; 32] =
-    [const { core::sync::atomic::AtomicUsize::new(0) }; 32];
 /// Capacity of a waypoint sequence.
 pub const MAX_WAYPOINTS: usize = 256;
 /// Capacity of pieces: one line per segment and up to [`MAX_PHASES`] corner pieces per
@@ -208,7 +206,8 @@ pub struct WaypointInput {
     pub weights: Joints,
     /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
     /// [0.01, 0.9], on the pieces that may be time-scaled (corner pieces and the line pieces
-    /// next to them that do not end at rest); default 0.05. Larger is a quicker time-scaled brake and resume, and a slower
+    /// next to them that do not end at rest); default 0.05. Larger is a quicker time-scaled
+    /// brake and resume, and a slower
     /// nominal trajectory.
     pub brake_reserve: f64,
 }
@@ -1335,13 +1334,6 @@ impl WaypointTrajectory {
         }
         let mut turn = [Turn::Stop; MAX_WAYPOINTS];
         let total = chain.choose(&cand, &mut turn, &mut one)?;
-        if build {
-            for c in 0..out.corners {
-                if let Some(m) = cand[c].iter().position(|t| *t == turn[c]) {
-                    TMP_CHOSEN[m].fetch_add(1, core::sync::atomic::Ordering::Relaxed);
-                }
-            }
-        }
         if !build {
             return Ok(total);
         }
