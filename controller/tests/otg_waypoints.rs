@@ -314,9 +314,8 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
     // Regression bounds over the measured 0.754 (median; the target is 0.8) and
     // 0.834 (max): 0.8 is not met on every polyline at this δ (docs/otg.md). Before: 0.771
     // / 0.840 without boosted corners, 0.772 / 0.842 with the landing line pieces at the
-    // reserve, 0.788 / 0.855 without the leading
-    // and trailing staggered corners, 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with
-    // blends and stops only.
+    // reserve, 0.788 / 0.855 without the leading and trailing staggered corners, 0.843 /
+    // 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
     assert!(med <= 0.76 && max <= 0.84, "ratio median {med}, max {max}");
 }
 
