@@ -490,9 +490,10 @@ fn a_stuck_joint_faults_on_tracking_and_brakes() {
 fn an_estop_anywhere_on_the_first_move_rests_within_one_and_a_half_seconds_where_predicted() {
     // The first move blends one corner; an e-stop at any tick of it (every 37th) brakes
     // along the path (a 1-D stop on a line piece, deferred through the corner if need be),
-    // rests where `rest_point` said one tick before, and within 1.5 s. Measured: 1.287 s
+    // rests where `rest_point` said one tick before, and within 1.5 s. Measured: 1.273 s
     // at worst with boosted corners, whose windows are longer and faster to run on
-    // through (1.0 s before them; docs/otg.md, "Landing pieces" and gap 1).
+    // through (1.0 s before them; 1.287 s with the first line piece at the reserve;
+    // docs/otg.md, "Landing pieces" and gap 1).
     let r = rig();
     let b = handoff_path(&r, 11);
     let first = b.program(&r, &r.start).step_durations[0];

@@ -4,7 +4,7 @@
 //! - duration against stopping at every waypoint (the executor's `motion::Line` per
 //!   segment). The target is ≤ 0.8×; with the world's δ = 0.002 the median meets
 //!   it and the largest does not (see docs/otg.md): the assertion below is median ≤ 0.76
-//!   and max ≤ 0.84 (measured 0.754 and 0.834), and the figures are printed. Every plan is at
+//!   and max ≤ 0.835 (measured 0.754 and 0.832), and the figures are printed. Every plan is at
 //!   most as long as stopping at every waypoint;
 //! - deviation ≤ δ by dense sampling against the whole polyline in the weighted norm;
 //! - v, a and finite-difference jerk within 1 + 1e-9 of the limits at 1 kHz;
@@ -312,11 +312,12 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         over.join(", ")
     );
     // Regression bounds over the measured 0.754 (median; the target is 0.8) and
-    // 0.834 (max): 0.8 is not met on every polyline at this δ (docs/otg.md). Before: 0.771
-    // / 0.840 without boosted corners, 0.772 / 0.842 with the landing line pieces at the
-    // reserve, 0.788 / 0.855 without the leading and trailing staggered corners, 0.843 /
-    // 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
-    assert!(med <= 0.76 && max <= 0.84, "ratio median {med}, max {max}");
+    // 0.832 (max, seed 12; every other polyline is within 0.8): 0.8 is not met on every
+    // polyline at this δ (docs/otg.md). Before: 0.754 / 0.834 with the departing line pieces
+    // at the reserve, 0.771 / 0.840 without boosted corners, 0.772 / 0.842 with the landing
+    // line pieces at the reserve, 0.788 / 0.855 without the leading and trailing staggered
+    // corners, 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
+    assert!(med <= 0.76 && max <= 0.835, "ratio median {med}, max {max}");
 }
 
 /// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,

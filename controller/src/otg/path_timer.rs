@@ -366,6 +366,9 @@ impl PathTimer {
             PathPhase::Running | PathPhase::Resuming => {}
             _ => return,
         }
+        // Each brake decides afresh: one asked for earlier in a restart, when its stop did not
+        // fit, is replaced by this one (`rest_point` reads the flag).
+        self.brake_pending = false;
         if let Some(lm) = self.line {
             let stop = line_stop(traj, lm.piece, lm.now());
             if lm.to_corner {
@@ -435,11 +438,12 @@ impl PathTimer {
                 }
                 // No 1-D restart (one-joint calculations that cannot fail within valid
                 // limits): where the nominal trajectory passes the rest point (its arc length
-                // is monotone on a line piece), time-scaling takes over from there; off it the
+                // is monotone on a line piece), time-scaling takes over from there; off it, or
+                // on a departing piece (at the full limits, no room to time-scale), the
                 // motion stays held.
                 let r = lm.now().p;
                 let p = traj.piece(lm.piece);
-                if !(0.0..=p.profile.last().p).contains(&r) {
+                if p.departs || !(0.0..=p.profile.last().p).contains(&r) {
                     return;
                 }
                 self.s = self.path_time(traj);
@@ -487,8 +491,15 @@ impl PathTimer {
     /// tick; in the brake sweep every deferred stop rested within 1 s.) Returns the path
     /// time of the switch, the piece and the time to rest.
     fn deferred_stop(&self, traj: &WaypointTrajectory) -> Option<(f64, usize, f64)> {
-        let scaled = transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur;
         let i = traj.locate(self.s);
+        // A departing line piece (from rest, at the full limits) is never time-scaled: the
+        // search runs on to the first line piece where a stop fits, at the latest the one
+        // that lands on the next rest point (where a stop always fits).
+        let scaled = if traj.piece(i).departs {
+            f64::INFINITY
+        } else {
+            transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur
+        };
         for j in i..traj.pieces() {
             let p = traj.piece(j);
             if p.t0 - self.s >= scaled {
@@ -902,6 +913,25 @@ mod tests {
         (inp, traj)
     }
 
+    /// Four waypoints, two corners: a departing line piece into a shallow 20° corner (fast:
+    /// near its end a stop no longer fits before the waypoint), a long middle one (time-scaled
+    /// brakes on it rest on it) and one that lands on the end after a 70° corner.
+    fn two_corner_path() -> (WaypointInput, Box<WaypointTrajectory>) {
+        let (mut inp, _) = corner_path();
+        inp.count = 4;
+        let (c, s) = (20f64.to_radians().cos(), 20f64.to_radians().sin());
+        inp.waypoints[1] = [0.0; MAX_DOFS];
+        inp.waypoints[1][0] = 1.0;
+        inp.waypoints[2] = inp.waypoints[1];
+        inp.waypoints[2][0] += 3.0 * c;
+        inp.waypoints[2][1] += 3.0 * s;
+        inp.waypoints[3] = inp.waypoints[2];
+        inp.waypoints[3][1] += 0.3;
+        let mut traj = Box::<WaypointTrajectory>::default();
+        WaypointTrajectory::plan(&inp, &mut traj).unwrap();
+        (inp, traj)
+    }
+
     /// Checks a state against the full limits (the jerk from the acceleration's change over
     /// the tick) and the corridor.
     fn check(inp: &WaypointInput, st: &KinState, prev: &KinState, what: &str) {
@@ -984,7 +1014,7 @@ mod tests {
     /// the corridor, and rests where `rest_point` predicted.
     #[test]
     fn time_scaling_that_reaches_a_landing_piece_turns_one_dimensional_within_the_limits() {
-        let (inp, traj) = corner_path();
+        let (inp, traj) = two_corner_path();
         let land = (0..traj.pieces())
             .find(|&j| traj.piece(j).lands && !traj.piece(j).full)
             .unwrap();
@@ -998,6 +1028,10 @@ mod tests {
             }
             if t.s >= t_land || traj.is_rest(t.s) {
                 break;
+            }
+            if traj.piece(traj.locate(t.s)).departs {
+                // At the full limits: never time-scaled (the next test).
+                continue;
             }
             // Force time-scaling where `brake` would choose a 1-D stop ahead.
             (t.d, t.e) = t.fit_scale(&traj, false);
@@ -1038,7 +1072,7 @@ mod tests {
             resumed += usize::from(switched);
             for j in 0..inp.dofs {
                 assert!(
-                    (prev.position[j] - inp.waypoints[2][j]).abs() < 1e-9,
+                    (prev.position[j] - inp.waypoints[inp.count - 1][j]).abs() < 1e-9,
                     "tick {k}: end"
                 );
             }
@@ -1048,5 +1082,133 @@ mod tests {
             braked > 0 && resumed > 0,
             "{braked} brakes and {resumed} resumes switched"
         );
+    }
+
+    /// A brake during a 1-D restart whose stop does not fit waits for the restart to rejoin
+    /// the nominal trajectory; a second brake later in the restart, whose stop fits, stops
+    /// there and then, and `rest_point` predicts that stop, not the one after rejoining.
+    /// (Found by the large fuzz run on 2026-12-21: seed 1738 rested 4.8e-8 away from its
+    /// predicted point.) A 160° turn: the restart rejoins a slow corner, so late in it the
+    /// stop fits again.
+    #[test]
+    fn a_second_brake_in_a_restart_replaces_a_pending_one() {
+        let (mut inp, _) = corner_path();
+        let a = 20f64.to_radians();
+        inp.waypoints[1][0] = 1.0;
+        inp.waypoints[2][0] = 1.0 - 0.5 * a.cos();
+        inp.waypoints[2][1] = 0.5 * a.sin();
+        let mut traj = Box::<WaypointTrajectory>::default();
+        WaypointTrajectory::plan(&inp, &mut traj).unwrap();
+        let ticks = (traj.piece(0).profile.duration() / DT) as usize;
+        let mut replaced = 0;
+        let mut pending = 0;
+        for k in (1..ticks).step_by(7) {
+            let mut t = PathTimer::new(&traj);
+            for _ in 0..k {
+                t.advance(&traj, DT);
+            }
+            t.brake(&traj);
+            if t.line.is_none() {
+                continue;
+            }
+            run(&mut t, &traj, &inp, "first brake");
+            t.resume(&traj);
+            // Every 5th tick of the restart a first brake, and every 5th after it a second.
+            let mut u0 = t;
+            for _ in 0..80 {
+                for _ in 0..5 {
+                    u0.advance(&traj, DT);
+                }
+                if u0.phase != PathPhase::Resuming || u0.line.is_none() {
+                    break;
+                }
+                let mut u = u0;
+                u.brake(&traj);
+                if !u.brake_pending {
+                    continue;
+                }
+                pending += 1;
+                for _ in 0..80 {
+                    for _ in 0..5 {
+                        u.advance(&traj, DT);
+                    }
+                    if u.phase != PathPhase::Resuming || u.line.is_none() {
+                        break;
+                    }
+                    let mut w = u;
+                    let mut predicted = [0.0; MAX_DOFS];
+                    w.rest_point(&traj, &mut predicted);
+                    w.brake(&traj);
+                    if w.phase != PathPhase::Braking {
+                        continue;
+                    }
+                    replaced += 1;
+                    let st = run(&mut w, &traj, &inp, "second brake");
+                    for j in 0..inp.dofs {
+                        assert!(
+                            (st.position[j] - predicted[j]).abs() < 1e-9,
+                            "tick {k}: rest point"
+                        );
+                    }
+                }
+            }
+        }
+        eprintln!("{replaced} second brakes stopped in {pending} restarts with one pending");
+        assert!(replaced > 0, "no second brake stopped in a restart");
+    }
+
+    /// A brake at every tick of the departing piece (from rest into the corner, planned at
+    /// the full limits, no reserve) stops along the segment or runs on to a line piece where
+    /// a stop fits, never time-scaling: within the full limits and the corridor, at the
+    /// predicted rest point; the resume from there finishes on the end.
+    #[test]
+    fn a_brake_on_a_departing_piece_stops_along_a_segment_within_the_full_limits() {
+        let (inp, traj) = two_corner_path();
+        assert!(traj.piece(0).departs && traj.piece(0).scalar == traj.piece(0).stop);
+        let t_corner = traj.piece(0).profile.duration();
+        let ticks = (t_corner / DT) as usize;
+        let (mut here, mut deferred) = (0, 0);
+        for k in 1..ticks {
+            let mut t = PathTimer::new(&traj);
+            for _ in 0..k {
+                t.advance(&traj, DT);
+            }
+            let mut predicted = [0.0; MAX_DOFS];
+            t.rest_point(&traj, &mut predicted);
+            t.brake(&traj);
+            assert!(t.scale.duration() == 0.0, "tick {k}: time-scaled");
+            if t.deferred.is_some() {
+                deferred += 1;
+            } else {
+                assert!(t.line.is_some(), "tick {k}: neither a stop nor deferred");
+                here += 1;
+            }
+            let st = run(&mut t, &traj, &inp, &format!("brake at tick {k}"));
+            for j in 0..inp.dofs {
+                assert!(
+                    (st.position[j] - predicted[j]).abs() < 1e-9,
+                    "tick {k}: rest point"
+                );
+            }
+            t.resume(&traj);
+            let mut prev = t.state(&traj);
+            for _ in 0..100_000 {
+                if t.is_finished() {
+                    break;
+                }
+                let st = t.advance(&traj, DT);
+                check(&inp, &st, &prev, &format!("resume after tick {k}"));
+                prev = st;
+            }
+            assert!(t.is_finished(), "tick {k}: the resume never finishes");
+            for j in 0..inp.dofs {
+                assert!(
+                    (prev.position[j] - inp.waypoints[inp.count - 1][j]).abs() < 1e-9,
+                    "tick {k}: end"
+                );
+            }
+        }
+        eprintln!("{here} stops on the piece, {deferred} deferred");
+        assert!(here > 0 && deferred > 0, "{here} here, {deferred} deferred");
     }
 }

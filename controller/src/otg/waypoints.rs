@@ -68,9 +68,12 @@
 //! stops along line pieces at the full limits wherever it can, which need no reserve. A line
 //! piece that ends at rest (on a stop or the last waypoint, from rest or from a corner) is
 //! planned at the full limits: a 1-D stop along it always fits, and a time-scaled motion
-//! that reaches it turns into a 1-D one there. So a path of two waypoints takes exactly as
-//! long as one `motion::Line`, and the corner choice weighs a stop's full-limit segments
-//! against a corner piece's reserve.
+//! that reaches it turns into a 1-D one there. So is one that *departs* from rest into a
+//! corner: time-scaling never reaches it (it starts at a rest point), and a brake on it
+//! stops along its segment or runs on to a line piece where a stop fits, never
+//! time-scaling. So a path of two waypoints takes exactly as long as one `motion::Line`,
+//! and the corner choice weighs a stop's full-limit segments against a corner piece's
+//! reserve.
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
@@ -252,6 +255,10 @@ pub(crate) struct Piece {
     /// next stop or the path's end), planned at the full limits: the path timer never
     /// time-scales it; a 1-D stop along it always fits.
     pub(crate) lands: bool,
+    /// A line piece from rest into a corner, planned at the full limits: the path timer
+    /// never time-scales it; a brake there that cannot stop along it runs on to a line
+    /// piece where a stop fits.
+    pub(crate) departs: bool,
     /// The scalar (v, a, j) limits of a line piece's profile.
     pub(crate) scalar: [f64; 3],
     /// A line piece's full scalar limits, without the reserve: those of a 1-D stop along
@@ -277,6 +284,7 @@ impl Default for Piece {
             jerk2: 0.0,
             full: false,
             lands: false,
+            departs: false,
             scalar: [0.0; 3],
             stop: [0.0; 3],
             back: 0.0,
@@ -488,11 +496,11 @@ impl ChainInput<'_> {
         }
     }
 
-    /// The scalar limits of segment `i`'s line piece: the full limits when it ends at rest
-    /// (from rest or from a corner; it is braked along its segment, which needs no reserve),
-    /// else with the reserve.
-    fn limits(&self, i: usize, to: &[f64; 3]) -> [f64; 3] {
-        if *to == REST {
+    /// The scalar limits of segment `i`'s line piece: the full limits when it starts or ends
+    /// at rest (it is braked along its segment, or run on to a line piece where a stop along
+    /// it fits, which needs no reserve), else with the reserve.
+    fn limits(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> [f64; 3] {
+        if *to == REST || *from == REST {
             self.slim_full[i]
         } else {
             self.slim[i]
@@ -513,7 +521,7 @@ impl ChainInput<'_> {
         if from[2] != 0.0 || to[2] != 0.0 {
             return from[0] + to[0] < self.len[i];
         }
-        let [_, amax, jmax] = self.limits(i, to);
+        let [_, amax, jmax] = self.limits(i, from, to);
         let need = min_distance(from[1], to[1], amax, jmax) * (1.0 + 1e-9) + from[0] + to[0];
         need <= self.len[i] * (1.0 - 1e-12)
     }
@@ -533,7 +541,7 @@ impl ChainInput<'_> {
         }
         let len = self.len[i];
         let rem = len - from[0] - to[0];
-        let prof = match line_profile(rem, from, to, self.limits(i, to), one) {
+        let prof = match line_profile(rem, from, to, self.limits(i, from, to), one) {
             Ok(p) => p,
             // An overlap corner's end state may not be reachable at all: no such line piece.
             Err(_) if from[2] != 0.0 || to[2] != 0.0 => return Ok(None),
@@ -550,7 +558,7 @@ impl ChainInput<'_> {
     /// the speed change does not fit (the line piece is then checked in full).
     fn line_lower_bound(&self, i: usize, from: &[f64; 3], to: &[f64; 3]) -> f64 {
         let rem = self.len[i] - from[0] - to[0];
-        let [vmax, amax, _] = self.limits(i, to);
+        let [vmax, amax, _] = self.limits(i, from, to);
         let (va, vb) = (from[1], to[1]);
         if rem <= 0.0 || amax <= 0.0 || !amax.is_finite() {
             return 0.0;
@@ -1364,12 +1372,13 @@ impl WaypointTrajectory {
                 })?;
             let full = from == REST && to == REST;
             let lands = to == REST;
+            let departs = from == REST && !lands;
             let pk = prof.peaks();
             for k in 0..dofs {
                 for m in 0..3 {
                     let x = pk[m] * e[k].abs();
                     out.peak[m][k] = out.peak[m][k].max(x);
-                    if !lands {
+                    if !lands && !departs {
                         out.scaled_peak[m][k] = out.scaled_peak[m][k].max(x);
                     }
                 }
@@ -1381,7 +1390,8 @@ impl WaypointTrajectory {
                 profile: prof,
                 full,
                 lands,
-                scalar: chain.limits(i, &to),
+                departs,
+                scalar: chain.limits(i, &from, &to),
                 stop: slim_full[i],
                 back: from[0],
                 reach: len[i] - from[0],
@@ -1631,8 +1641,8 @@ impl WaypointTrajectory {
 
     /// Largest |q'|, |q''|, |q'''| of joint `k` over the pieces that may be braked by
     /// time-scaling: corner pieces and the line pieces next to them (planned with the
-    /// reserve). The line pieces that end at rest are left out: they are braked along their
-    /// segment.
+    /// reserve). The line pieces that start or end at rest are left out: they are never
+    /// time-scaled.
     pub fn scaled_peaks(&self, k: usize) -> [f64; 3] {
         let k = k.min(MAX_DOFS - 1);
         [
