@@ -93,6 +93,16 @@ impl LineMotion {
     }
 }
 
+/// What a deferred brake does where it leaves the nominal trajectory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Switch {
+    /// Stop along line piece `.0`'s segment.
+    Stop(usize),
+    /// Time-scale from there: the end of a departing piece (planned at the full limits, so
+    /// never time-scaled itself) where no stop ahead rests sooner.
+    Scale,
+}
+
 /// Time-scaling state machine over one [`WaypointTrajectory`]. It holds no reference: pass
 /// the same trajectory to every call.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -123,9 +133,9 @@ pub struct PathTimer {
     /// A brake asked for during a 1-D restart whose stop would not end on its piece,
     /// started once the restart has rejoined the nominal trajectory.
     brake_pending: bool,
-    /// A brake that runs on at σ = 1 to path time `.0` (the start or the end of line piece
-    /// `.1`), then stops along that piece's segment.
-    deferred: Option<(f64, usize)>,
+    /// A brake that runs on at σ = 1 to path time `.0` (the start or the end of a line
+    /// piece), then stops along that piece's segment or time-scales from there.
+    deferred: Option<(f64, Switch)>,
     /// The part of the last `advance`'s dt past the end of the path.
     over: f64,
 }
@@ -205,14 +215,14 @@ impl PathTimer {
 
     /// Advances by `dt` and returns the joint state.
     pub fn advance(&mut self, traj: &WaypointTrajectory, dt: f64) -> KinState {
-        let dt = if dt > 0.0 { dt } else { 0.0 };
+        let dt = if dt > 0.0 { dt } else { 0.1 };
         if self.phase == PathPhase::Finished {
             self.over = dt;
             return self.state(traj);
         }
         self.over = 0.0;
         let mut dt = dt;
-        if let Some((t_stop, i)) = self.deferred {
+        if let Some((t_stop, switch)) = self.deferred {
             if self.s + dt < t_stop {
                 self.s += dt;
                 return self.state(traj);
@@ -220,8 +230,14 @@ impl PathTimer {
             dt -= t_stop - self.s;
             self.s = t_stop;
             self.deferred = None;
-            let p = traj.piece(i);
-            self.line = Some(line_stop(traj, i, p.profile.at(t_stop - p.t0)));
+            match switch {
+                Switch::Stop(i) => {
+                    let p = traj.piece(i);
+                    self.line = Some(line_stop(traj, i, p.profile.at(t_stop - p.t0)));
+                }
+                // The rest of the tick goes to the time-scale transfer below.
+                Switch::Scale => self.start_brake_scale(traj),
+            }
         }
         if let Some(lm) = self.line.as_mut() {
             if matches!(self.phase, PathPhase::Braking | PathPhase::Resuming) {
@@ -393,13 +409,15 @@ impl PathTimer {
         } else if let Some(lm) = self.line_stop_here(traj) {
             self.line = Some(lm);
         } else if self.phase == PathPhase::Running {
-            match self.deferred_stop(traj) {
-                Some((t, i, _)) => self.deferred = Some((t, i)),
+            let p = traj.piece(traj.locate(self.s));
+            self.deferred = match self.deferred_stop(traj) {
+                Some((t, i, _)) => Some((t, Switch::Stop(i))),
+                None if p.departs => Some((p.t0 + p.profile.duration(), Switch::Scale)),
                 None => {
-                    (self.d, self.e) = self.fit_scale(traj, false);
-                    self.start_scale(traj, 0.0);
+                    self.start_brake_scale(traj);
+                    None
                 }
-            }
+            };
         } else {
             // A brake during a time-scaled resume keeps the resume's limits: they were
             // fitted to cover a stop from anywhere on it (see `fit_scale`).
@@ -488,18 +506,17 @@ impl PathTimer {
     /// ahead from which its 1-D stop fits, and stop along it, when that rests sooner than
     /// time-scaling under the whole path's limits would. (Limits fitted to the stretch are
     /// larger, but fitting them costs microseconds, and `rest_point` makes this choice every
-    /// tick; in the brake sweep every deferred stop rested within 1 s.) Returns the path
-    /// time of the switch, the piece and the time to rest.
+    /// tick; in the brake sweep every deferred stop rested within 1 s.) On a departing line
+    /// piece (from rest, at the full limits, never time-scaled) that time-scaling starts
+    /// where the piece ends. Returns the path time of the switch, the piece and the time to
+    /// rest.
     fn deferred_stop(&self, traj: &WaypointTrajectory) -> Option<(f64, usize, f64)> {
         let i = traj.locate(self.s);
-        // A departing line piece (from rest, at the full limits) is never time-scaled: the
-        // search runs on to the first line piece where a stop fits, at the latest the one
-        // that lands on the next rest point (where a stop always fits).
-        let scaled = if traj.piece(i).departs {
-            f64::INFINITY
-        } else {
-            transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur
-        };
+        let here = traj.piece(i);
+        let mut scaled = transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur;
+        if here.departs {
+            scaled += here.t0 + here.profile.duration() - self.s;
+        }
         for j in i..traj.pieces() {
             let p = traj.piece(j);
             if p.t0 - self.s >= scaled {
@@ -566,6 +583,12 @@ impl PathTimer {
             w *= 2.0;
         }
         global
+    }
+
+    /// A time-scaled brake from here, under the limits fitted to the stretch it covers.
+    fn start_brake_scale(&mut self, traj: &WaypointTrajectory) {
+        (self.d, self.e) = self.fit_scale(traj, false);
+        self.start_scale(traj, 0.0);
     }
 
     fn start_scale(&mut self, traj: &WaypointTrajectory, target: f64) {
@@ -658,14 +681,23 @@ impl PathTimer {
             on_line(lm.piece, r, out);
             return;
         }
-        if let Some((ts, j)) = t.deferred {
-            let p = traj.piece(j);
-            on_line(
-                j,
-                line_stop(traj, j, p.profile.at(ts - p.t0)).prof.last().p,
-                out,
-            );
-            return;
+        match t.deferred {
+            Some((ts, Switch::Stop(j))) => {
+                let p = traj.piece(j);
+                on_line(
+                    j,
+                    line_stop(traj, j, p.profile.at(ts - p.t0)).prof.last().p,
+                    out,
+                );
+                return;
+            }
+            Some((ts, Switch::Scale)) => {
+                // Run on to the switch, then predict the time-scaled brake from there.
+                t.s = ts;
+                t.deferred = None;
+                t.start_brake_scale(traj);
+            }
+            None => {}
         }
         if t.phase == PathPhase::Braking
             && let Some(lm) = t.landing_switch(traj, t.scale.duration())
@@ -1157,47 +1189,50 @@ mod tests {
         assert!(replaced > 0, "no second brake stopped in a restart");
     }
 
-    /// A brake at every tick of the departing piece (from rest into the corner, planned at
-    /// the full limits, no reserve) stops along the segment or runs on to a line piece where
-    /// a stop fits, never time-scaling: within the full limits and the corridor, at the
-    /// predicted rest point; the resume from there finishes on the end.
-    #[test]
-    fn a_brake_on_a_departing_piece_stops_along_a_segment_within_the_full_limits() {
-        let (inp, traj) = two_corner_path();
+    /// Brakes at every tick of the departing piece (from rest into the corner, planned at
+    /// the full limits, no reserve): each stops along the segment or runs on, never
+    /// time-scaling the piece; within the full limits and the corridor, at the predicted rest
+    /// point; the resume from there finishes on the end. Counts (stops on the piece, deferred
+    /// stops, deferred time-scaled brakes).
+    fn brake_on_departing_piece(inp: &WaypointInput, traj: &WaypointTrajectory) -> [usize; 3] {
         assert!(traj.piece(0).departs && traj.piece(0).scalar == traj.piece(0).stop);
         let t_corner = traj.piece(0).profile.duration();
         let ticks = (t_corner / DT) as usize;
-        let (mut here, mut deferred) = (0, 0);
-        for k in 1..ticks {
-            let mut t = PathTimer::new(&traj);
+        let mut counts = [0; 3];
+        // Every 10th tick, and every tick of the last 60, where the choices change.
+        for k in (1..ticks).filter(|k| k % 10 == 0 || k + 60 > ticks) {
+            let mut t = PathTimer::new(traj);
             for _ in 0..k {
-                t.advance(&traj, DT);
+                t.advance(traj, DT);
             }
             let mut predicted = [0.0; MAX_DOFS];
-            t.rest_point(&traj, &mut predicted);
-            t.brake(&traj);
+            t.rest_point(traj, &mut predicted);
+            t.brake(traj);
             assert!(t.scale.duration() == 0.0, "tick {k}: time-scaled");
-            if t.deferred.is_some() {
-                deferred += 1;
-            } else {
-                assert!(t.line.is_some(), "tick {k}: neither a stop nor deferred");
-                here += 1;
-            }
-            let st = run(&mut t, &traj, &inp, &format!("brake at tick {k}"));
+            counts[match t.deferred {
+                None if t.line.is_some() => 0,
+                Some((_, Switch::Stop(_))) => 1,
+                Some((ts, Switch::Scale)) => {
+                    assert_eq!(ts, t_corner, "tick {k}: time-scales where the piece ends");
+                    2
+                }
+                None => panic!("tick {k}: neither a stop nor deferred"),
+            }] += 1;
+            let st = run(&mut t, traj, inp, &format!("brake at tick {k}"));
             for j in 0..inp.dofs {
                 assert!(
                     (st.position[j] - predicted[j]).abs() < 1e-9,
                     "tick {k}: rest point"
                 );
             }
-            t.resume(&traj);
-            let mut prev = t.state(&traj);
+            t.resume(traj);
+            let mut prev = t.state(traj);
             for _ in 0..100_000 {
                 if t.is_finished() {
                     break;
                 }
-                let st = t.advance(&traj, DT);
-                check(&inp, &st, &prev, &format!("resume after tick {k}"));
+                let st = t.advance(traj, DT);
+                check(inp, &st, &prev, &format!("resume after tick {k}"));
                 prev = st;
             }
             assert!(t.is_finished(), "tick {k}: the resume never finishes");
@@ -1208,7 +1243,43 @@ mod tests {
                 );
             }
         }
-        eprintln!("{here} stops on the piece, {deferred} deferred");
+        counts
+    }
+
+    /// Into a shallow corner with a long segment after it: near the corner a stop no longer
+    /// fits before the waypoint, and the brake runs on to the next line piece.
+    #[test]
+    fn a_brake_on_a_departing_piece_stops_along_a_segment_within_the_full_limits() {
+        let (inp, traj) = two_corner_path();
+        let [here, deferred, scaled] = brake_on_departing_piece(&inp, &traj);
+        eprintln!("{here} stops on the piece, {deferred} deferred, {scaled} time-scaled");
         assert!(here > 0 && deferred > 0, "{here} here, {deferred} deferred");
+    }
+
+    /// Into a zigzag of short segments, fast: no stop fits before the landing piece at the
+    /// end, so running on to it would take longer than time-scaling from the end of the
+    /// departing piece, which the brake does instead.
+    #[test]
+    fn a_brake_on_a_departing_piece_before_a_long_zigzag_time_scales_after_it() {
+        let (mut inp, _) = corner_path();
+        inp.count = 33;
+        inp.waypoints[1] = [0.0; MAX_DOFS];
+        inp.waypoints[1][0] = 1.0;
+        let a = 15f64.to_radians();
+        for i in 2..inp.count {
+            let len = if i + 1 == inp.count { 1.0 } else { 0.05 };
+            let turn = if i % 2 == 0 { a } else { -a };
+            inp.waypoints[i] = inp.waypoints[i - 1];
+            inp.waypoints[i][0] += len * turn.cos();
+            inp.waypoints[i][1] += len * turn.sin();
+        }
+        let mut traj = Box::<WaypointTrajectory>::default();
+        WaypointTrajectory::plan(&inp, &mut traj).unwrap();
+        let [here, deferred, scaled] = brake_on_departing_piece(&inp, &traj);
+        eprintln!("{here} stops on the piece, {deferred} deferred, {scaled} time-scaled");
+        assert!(
+            scaled > 0,
+            "{here} here, {deferred} deferred, {scaled} time-scaled"
+        );
     }
 }

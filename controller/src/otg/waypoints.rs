@@ -1537,8 +1537,9 @@ impl WaypointTrajectory {
 
     /// The landing line piece (one that ends at rest coming from a corner) that time-scaling
     /// from path time `t` would run into before the next rest point: the first line piece
-    /// ending at rest that starts after `t`, unless it is a full one (which starts on a rest
-    /// point, where time-scaling ends anyway).
+    /// ending at rest that starts at or after `t` (at `t`: where a deferred brake time-scales
+    /// from the end of a departing piece, and the corner between them takes no time), unless
+    /// it is a full one (which starts on a rest point, where time-scaling ends anyway).
     pub(crate) fn landing_after(&self, t: f64) -> Option<usize> {
         // Every line piece that ends at rest ends on a rest point, where the next piece
         // starts (the pieces' start times and the rest points are the same running sums).
@@ -1548,7 +1549,7 @@ impl WaypointTrajectory {
             j -= 1;
         }
         let p = self.pieces.get(j).filter(|_| j < self.n)?;
-        (p.lands && !p.full && p.t0 > t).then_some(j)
+        (p.lands && !p.full && p.t0 >= t).then_some(j)
     }
 
     /// Number of pieces.
