@@ -57,6 +57,14 @@ fn polyline(seed: u64) -> WaypointInput {
 
 /// The same with segment lengths in `[shortest, longest)`.
 fn polyline_with(seed: u64, shortest: f64, longest: f64) -> WaypointInput {
+    polyline_turning(seed, shortest, longest, false)
+}
+
+/// The same, with each turn measured in the corridor's weighted norm (`weighted`) instead
+/// of the generation space: the same random draws, rotated so that the angle between
+/// consecutive segments in the weighted joint space is the drawn 10°–120°. (In the generation
+/// space the weighted turns of the 24 test polylines range from 3° to 159°.)
+fn polyline_turning(seed: u64, shortest: f64, longest: f64, weighted: bool) -> WaypointInput {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let count = rng.random_range(5..=40);
     let mut inp = WaypointInput {
@@ -89,6 +97,24 @@ fn polyline_with(seed: u64, shortest: f64, longest: f64) -> WaypointInput {
         let mut o = [0.0; 5];
         for x in o.iter_mut() {
             *x = rng.random_range(-1.0..1.0);
+        }
+        if weighted {
+            // Rotate in the weighted metric <a, b> = Σ (m_k a_k)(m_k b_k), m = SCALE·WEIGHTS:
+            // in y_k = m_k·x_k it is the plain rotation.
+            let m: [f64; 5] = core::array::from_fn(|k| SCALE[k] * WEIGHTS[k]);
+            let mut dy: [f64; 5] = core::array::from_fn(|k| m[k] * d[k]);
+            let mut oy: [f64; 5] = core::array::from_fn(|k| m[k] * o[k]);
+            unit(&mut dy);
+            let dot: f64 = (0..5).map(|k| oy[k] * dy[k]).sum();
+            for k in 0..5 {
+                oy[k] -= dot * dy[k];
+            }
+            unit(&mut oy);
+            for k in 0..5 {
+                d[k] = (theta.cos() * dy[k] + theta.sin() * oy[k]) / m[k];
+            }
+            unit(&mut d);
+            continue;
         }
         let dot: f64 = (0..5).map(|k| o[k] * d[k]).sum();
         for k in 0..5 {
@@ -318,6 +344,51 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
     // line pieces at the reserve, 0.788 / 0.855 without the leading and trailing staggered
     // corners, 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
     assert!(med <= 0.76 && max <= 0.835, "ratio median {med}, max {max}");
+}
+
+/// The duration ratio on a second population: the same draws with each turn of 10°–120°
+/// measured in the corridor's weighted norm (`polyline_turning`), at the world's δ and the
+/// default reserve. Prints only (docs/otg.md, "Not done / known gaps", 1).
+#[test]
+#[ignore]
+fn weighted_turn_polylines() {
+    let mut ratios = Vec::new();
+    let mut worst_dev: f64 = 0.0;
+    for seed in 0..24 {
+        let inp = polyline_turning(seed, 0.05, 0.5, true);
+        for i in 1..inp.count - 1 {
+            let seg = |a: usize| -> [f64; 5] {
+                core::array::from_fn(|k| {
+                    (inp.waypoints[a + 1][k] - inp.waypoints[a][k]) * WEIGHTS[k]
+                })
+            };
+            let (a, b) = (seg(i - 1), seg(i));
+            let norm = |v: &[f64; 5]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let cos = (0..5).map(|k| a[k] * b[k]).sum::<f64>() / (norm(&a) * norm(&b));
+            let turn = cos.clamp(-1.0, 1.0).acos().to_degrees();
+            assert!(
+                (9.999..=120.001).contains(&turn),
+                "seed {seed}: a turn of {turn}°"
+            );
+        }
+        let traj = plan(&inp);
+        worst_dev = worst_dev.max(traj.max_deviation() / DELTA);
+        ratios.push(traj.duration() / stop_at_every_waypoint(&inp));
+    }
+    let max = ratios.iter().cloned().fold(0.0, f64::max);
+    let over: Vec<String> = ratios
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r > 0.8)
+        .map(|(seed, r)| format!("seed {seed} {r:.4}"))
+        .collect();
+    let med = median(&mut ratios);
+    eprintln!(
+        "turns in the weighted norm: median {med:.3}, max {max:.3}, reported deviation / delta \
+         {worst_dev:.3}; {} of 24 above 0.8: {}",
+        over.len(),
+        over.join(", ")
+    );
 }
 
 /// The figures of docs/otg.md's waypoint table: the duration ratio over corridor widths,
