@@ -221,6 +221,25 @@ fn brake_in_between(
     st
 }
 
+/// Median and max of the duration ratios of seeds 0.., and which seeds are above the
+/// issue's 0.8.
+fn summary(ratios: &mut [f64]) -> (f64, f64, String) {
+    let max = ratios.iter().cloned().fold(0.0, f64::max);
+    let over: Vec<String> = ratios
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r > 0.8)
+        .map(|(seed, r)| format!("seed {seed} {r:.4}"))
+        .collect();
+    let text = format!(
+        "{} of {} above 0.8: {}",
+        over.len(),
+        ratios.len(),
+        over.join(", ")
+    );
+    (median(ratios), max, text)
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -321,21 +340,11 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
         assert!(worst <= traj.max_deviation() + 1e-12, "the bound bounds");
         dev_ratio = dev_ratio.max(worst / DELTA);
     }
-    let max = ratios.iter().cloned().fold(0.0, f64::max);
-    let over: Vec<String> = ratios
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| **r > 0.8)
-        .map(|(seed, r)| format!("seed {seed} {r:.3}"))
-        .collect();
-    let med = median(&mut ratios);
+    let (med, max, over) = summary(&mut ratios);
     eprintln!(
         "duration ratio to stop-at-every-waypoint: median {med:.3}, max {max:.3}; \
          max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners; \
-         {} of {} above 0.8: {}",
-        over.len(),
-        ratios.len(),
-        over.join(", ")
+         {over}"
     );
     // Regression bounds over the measured 0.754 (median; the issue's target is 0.8) and
     // 0.832 (max, seed 12; every other polyline is within 0.8): 0.8 is not met on every
@@ -375,19 +384,10 @@ fn weighted_turn_polylines() {
         worst_dev = worst_dev.max(traj.max_deviation() / DELTA);
         ratios.push(traj.duration() / stop_at_every_waypoint(&inp));
     }
-    let max = ratios.iter().cloned().fold(0.0, f64::max);
-    let over: Vec<String> = ratios
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| **r > 0.8)
-        .map(|(seed, r)| format!("seed {seed} {r:.4}"))
-        .collect();
-    let med = median(&mut ratios);
+    let (med, max, over) = summary(&mut ratios);
     eprintln!(
         "turns in the weighted norm: median {med:.3}, max {max:.3}, reported deviation / delta \
-         {worst_dev:.3}; {} of 24 above 0.8: {}",
-        over.len(),
-        over.join(", ")
+         {worst_dev:.3}; {over}"
     );
 }
 

@@ -1146,12 +1146,16 @@ mod tests {
             run(&mut t, &traj, &inp, "first brake");
             t.resume(&traj);
             // Every 5th tick of the restart a first brake, and every 5th after it a second.
+            // Five ticks on; whether still in the restart.
+            let step = |t: &mut PathTimer| {
+                for _ in 0..5 {
+                    t.advance(&traj, DT);
+                }
+                t.phase == PathPhase::Resuming && t.line.is_some()
+            };
             let mut u0 = t;
             for _ in 0..80 {
-                for _ in 0..5 {
-                    u0.advance(&traj, DT);
-                }
-                if u0.phase != PathPhase::Resuming || u0.line.is_none() {
+                if !step(&mut u0) {
                     break;
                 }
                 let mut u = u0;
@@ -1161,10 +1165,7 @@ mod tests {
                 }
                 pending += 1;
                 for _ in 0..80 {
-                    for _ in 0..5 {
-                        u.advance(&traj, DT);
-                    }
-                    if u.phase != PathPhase::Resuming || u.line.is_none() {
+                    if !step(&mut u) {
                         break;
                     }
                     let mut w = u;
