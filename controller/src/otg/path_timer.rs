@@ -215,7 +215,7 @@ impl PathTimer {
 
     /// Advances by `dt` and returns the joint state.
     pub fn advance(&mut self, traj: &WaypointTrajectory, dt: f64) -> KinState {
-        let dt = if dt > 0.0 { dt } else { 0.1 };
+        let dt = if dt > 0.0 { dt } else { 0.0 };
         if self.phase == PathPhase::Finished {
             self.over = dt;
             return self.state(traj);
@@ -1003,6 +1003,36 @@ mod tests {
             prev = st;
         }
         panic!("{what}: never rests");
+    }
+
+    /// A tick of zero, negative or NaN length plays no motion, running, braking or finished,
+    /// and reports no overshoot past the end. (A stray edit once turned such a tick into
+    /// 0.1 s of motion, and no other test noticed.)
+    #[test]
+    fn a_tick_of_no_length_plays_no_motion() {
+        let (_, traj) = corner_path();
+        let mut t = PathTimer::new(&traj);
+        for _ in 0..300 {
+            t.advance(&traj, DT);
+        }
+        let still = |t: &mut PathTimer| {
+            for dt in [0.0, -1.0, f64::NAN] {
+                let (s, before) = (t.path_time(&traj), t.state(&traj));
+                let after = t.advance(&traj, dt);
+                assert_eq!(t.path_time(&traj), s, "dt {dt}");
+                assert_eq!(after.position, before.position, "dt {dt}");
+                assert_eq!(t.overshoot(), 0.0, "dt {dt}");
+            }
+        };
+        still(&mut t);
+        t.brake(&traj);
+        t.advance(&traj, DT);
+        still(&mut t);
+        t.resume(&traj);
+        while !t.is_finished() {
+            t.advance(&traj, DT);
+        }
+        still(&mut t);
     }
 
     /// A quickest stop from a slow, hard-decelerating state passes zero speed and comes back:
