@@ -266,8 +266,17 @@ impl PathTimer {
                             None => self.phase = PathPhase::Held,
                         }
                     } else {
-                        // At rest at the segment's end, as the nominal trajectory is.
                         let p = traj.piece(lm.piece);
+                        let tol = 1e-9 * (p.back + p.reach).max(1.0);
+                        if (lm.prof.last().p - p.profile.last().p).abs() > tol {
+                            // A stop that rests short of the segment's end (the landing
+                            // switch's fallback when its move would leave the segment):
+                            // held there, and resumed from there along the segment.
+                            self.phase = PathPhase::Held;
+                            self.resume(traj);
+                            return self.state(traj);
+                        }
+                        // In the nominal state at the segment's end: rejoin it.
                         self.s = p.t0 + p.profile.duration();
                         self.line = None;
                         self.phase = PathPhase::Running;
@@ -457,11 +466,11 @@ impl PathTimer {
                 // No 1-D restart (one-joint calculations that cannot fail within valid
                 // limits): where the nominal trajectory passes the rest point (its arc length
                 // is monotone on a line piece), time-scaling takes over from there; off it, or
-                // on a departing piece (at the full limits, no room to time-scale), the
-                // motion stays held.
+                // on a piece at the full limits (departing or landing: no room to time-scale),
+                // the motion stays held.
                 let r = lm.now().p;
                 let p = traj.piece(lm.piece);
-                if p.departs || !(0.0..=p.profile.last().p).contains(&r) {
+                if p.departs || p.lands || !(0.0..=p.profile.last().p).contains(&r) {
                     return;
                 }
                 self.s = self.path_time(traj);
@@ -1033,6 +1042,46 @@ mod tests {
             t.advance(&traj, DT);
         }
         still(&mut t);
+    }
+
+    /// A resuming 1-D motion that is a stop (the landing switch's fallback, where the move to
+    /// the segment's end would leave it) rests where it stops, without a jump to the end,
+    /// and resumes from there to the end.
+    #[test]
+    fn a_resume_that_turns_into_a_stop_rests_where_it_stops_and_resumes() {
+        let (inp, traj) = two_corner_path();
+        let j = (0..traj.pieces())
+            .find(|&j| traj.piece(j).lands && !traj.piece(j).full)
+            .unwrap();
+        let p = traj.piece(j);
+        let mut t = PathTimer::new(&traj);
+        while t.path_time(&traj) < p.t0 {
+            t.advance(&traj, DT);
+        }
+        t.line = Some(line_stop(&traj, j, p.profile.at(t.path_time(&traj) - p.t0)));
+        t.phase = PathPhase::Resuming;
+        let mut prev = t.state(&traj);
+        let mut rested = false;
+        for _ in 0..100_000 {
+            if t.is_finished() {
+                break;
+            }
+            let st = t.advance(&traj, DT);
+            check(&inp, &st, &prev, "stop, then resume");
+            for k in 0..inp.dofs {
+                let step = (st.position[k] - prev.position[k]).abs();
+                assert!(
+                    step <= inp.limits.max_velocity[k] * DT * (1.0 + 1e-9),
+                    "a jump"
+                );
+            }
+            rested |= st.velocity[..inp.dofs].iter().all(|v| *v == 0.0);
+            prev = st;
+        }
+        assert!(t.is_finished() && rested, "finished {}", t.is_finished());
+        for k in 0..inp.dofs {
+            assert!((prev.position[k] - inp.waypoints[inp.count - 1][k]).abs() < 1e-9);
+        }
     }
 
     /// A quickest stop from a slow, hard-decelerating state passes zero speed and comes back:
