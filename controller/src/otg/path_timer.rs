@@ -1002,16 +1002,47 @@ mod tests {
         inp: &WaypointInput,
         what: &str,
     ) -> KinState {
+        run_until(t, traj, inp, what, PathTimer::is_at_rest, |_, _, _| {})
+    }
+
+    /// Runs until `done`, checking every tick and passing (timer, previous state, state) to
+    /// `each`; the last state.
+    fn run_until(
+        t: &mut PathTimer,
+        traj: &WaypointTrajectory,
+        inp: &WaypointInput,
+        what: &str,
+        done: impl Fn(&PathTimer) -> bool,
+        mut each: impl FnMut(&PathTimer, &KinState, &KinState),
+    ) -> KinState {
         let mut prev = t.state(traj);
         for _ in 0..100_000 {
-            if t.is_at_rest() {
+            if done(t) {
                 return prev;
             }
             let st = t.advance(traj, DT);
             check(inp, &st, &prev, what);
+            each(t, &prev, &st);
             prev = st;
         }
-        panic!("{what}: never rests");
+        panic!("{what}: never done");
+    }
+
+    /// Runs to the end (see `run_until`) and checks that the motion ends on the last waypoint.
+    fn finish(
+        t: &mut PathTimer,
+        traj: &WaypointTrajectory,
+        inp: &WaypointInput,
+        what: &str,
+        each: impl FnMut(&PathTimer, &KinState, &KinState),
+    ) {
+        let end = run_until(t, traj, inp, what, PathTimer::is_finished, each);
+        for j in 0..inp.dofs {
+            assert!(
+                (end.position[j] - inp.waypoints[inp.count - 1][j]).abs() < 1e-9,
+                "{what}: end"
+            );
+        }
     }
 
     /// A tick of zero, negative or NaN length plays no motion, running, braking or finished,
@@ -1060,14 +1091,8 @@ mod tests {
         }
         t.line = Some(line_stop(&traj, j, p.profile.at(t.path_time(&traj) - p.t0)));
         t.phase = PathPhase::Resuming;
-        let mut prev = t.state(&traj);
         let mut rested = false;
-        for _ in 0..100_000 {
-            if t.is_finished() {
-                break;
-            }
-            let st = t.advance(&traj, DT);
-            check(&inp, &st, &prev, "stop, then resume");
+        finish(&mut t, &traj, &inp, "stop, then resume", |_, prev, st| {
             for k in 0..inp.dofs {
                 let step = (st.position[k] - prev.position[k]).abs();
                 assert!(
@@ -1076,12 +1101,8 @@ mod tests {
                 );
             }
             rested |= st.velocity[..inp.dofs].iter().all(|v| *v == 0.0);
-            prev = st;
-        }
-        assert!(t.is_finished() && rested, "finished {}", t.is_finished());
-        for k in 0..inp.dofs {
-            assert!((prev.position[k] - inp.waypoints[inp.count - 1][k]).abs() < 1e-9);
-        }
+        });
+        assert!(rested, "never at rest");
     }
 
     /// A quickest stop from a slow, hard-decelerating state passes zero speed and comes back:
@@ -1168,25 +1189,12 @@ mod tests {
                 PathPhase::Resuming,
                 "tick {k}: a time-scaled resume"
             );
-            let mut prev = t.state(&traj);
             let mut switched = false;
-            for _ in 0..100_000 {
-                if t.is_finished() {
-                    break;
-                }
-                let st = t.advance(&traj, DT);
-                check(&inp, &st, &prev, &format!("resume after tick {k}"));
-                prev = st;
+            let what = format!("resume after tick {k}");
+            finish(&mut t, &traj, &inp, &what, |t, _, _| {
                 switched |= t.line.is_some() && t.phase == PathPhase::Resuming;
-            }
-            assert!(t.is_finished(), "tick {k}: the resume never finishes");
+            });
             resumed += usize::from(switched);
-            for j in 0..inp.dofs {
-                assert!(
-                    (prev.position[j] - inp.waypoints[inp.count - 1][j]).abs() < 1e-9,
-                    "tick {k}: end"
-                );
-            }
         }
         eprintln!("{braked} brakes and {resumed} resumes switched on the landing piece");
         assert!(
@@ -1306,22 +1314,13 @@ mod tests {
                 );
             }
             t.resume(traj);
-            let mut prev = t.state(traj);
-            for _ in 0..100_000 {
-                if t.is_finished() {
-                    break;
-                }
-                let st = t.advance(traj, DT);
-                check(inp, &st, &prev, &format!("resume after tick {k}"));
-                prev = st;
-            }
-            assert!(t.is_finished(), "tick {k}: the resume never finishes");
-            for j in 0..inp.dofs {
-                assert!(
-                    (prev.position[j] - inp.waypoints[inp.count - 1][j]).abs() < 1e-9,
-                    "tick {k}: end"
-                );
-            }
+            finish(
+                &mut t,
+                traj,
+                inp,
+                &format!("resume after tick {k}"),
+                |_, _, _| {},
+            );
         }
         counts
     }
