@@ -973,6 +973,13 @@ mod tests {
         (inp, traj)
     }
 
+    /// The first line piece that lands on a rest point from a corner.
+    fn landing_piece(traj: &WaypointTrajectory) -> usize {
+        (0..traj.pieces())
+            .find(|&j| traj.piece(j).lands && !traj.piece(j).full)
+            .unwrap()
+    }
+
     /// Checks a state against the full limits (the jerk from the acceleration's change over
     /// the tick) and the corridor.
     fn check(inp: &WaypointInput, st: &KinState, prev: &KinState, what: &str) {
@@ -1081,9 +1088,7 @@ mod tests {
     #[test]
     fn a_resume_that_turns_into_a_stop_rests_where_it_stops_and_resumes() {
         let (inp, traj) = two_corner_path();
-        let j = (0..traj.pieces())
-            .find(|&j| traj.piece(j).lands && !traj.piece(j).full)
-            .unwrap();
+        let j = landing_piece(&traj);
         let p = traj.piece(j);
         let mut t = PathTimer::new(&traj);
         while t.path_time(&traj) < p.t0 {
@@ -1147,9 +1152,7 @@ mod tests {
     #[test]
     fn time_scaling_that_reaches_a_landing_piece_turns_one_dimensional_within_the_limits() {
         let (inp, traj) = two_corner_path();
-        let land = (0..traj.pieces())
-            .find(|&j| traj.piece(j).lands && !traj.piece(j).full)
-            .unwrap();
+        let land = landing_piece(&traj);
         let t_land = traj.piece(land).t0;
         let ticks = (traj.duration() / DT) as usize;
         let (mut braked, mut resumed) = (0, 0);
