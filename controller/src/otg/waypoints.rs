@@ -70,8 +70,8 @@
 //! planned at the full limits: a 1-D stop along it always fits, and a time-scaled motion
 //! that reaches it turns into a 1-D one there. So is one that *departs* from rest into a
 //! corner: time-scaling never reaches it (it starts at a rest point), and a brake on it
-//! stops along its segment or runs on to a line piece where a stop fits, never
-//! time-scaling. So a path of two waypoints takes exactly as long as one `motion::Line`,
+//! stops along its segment, or runs on to a line piece where a stop fits or to its own end
+//! and time-scales from there. So a path of two waypoints takes exactly as long as one `motion::Line`,
 //! and the corner choice weighs a stop's full-limit segments against a corner piece's
 //! reserve.
 //!
@@ -257,7 +257,7 @@ pub(crate) struct Piece {
     pub(crate) lands: bool,
     /// A line piece from rest into a corner, planned at the full limits: the path timer
     /// never time-scales it; a brake there that cannot stop along it runs on to a line
-    /// piece where a stop fits.
+    /// piece where a stop fits, or to its own end and time-scales from there.
     pub(crate) departs: bool,
     /// The scalar (v, a, j) limits of a line piece's profile.
     pub(crate) scalar: [f64; 3],
