@@ -18,7 +18,7 @@
 //! moving state, or restarts through the corner's waypoint (docs/otg.md).
 //!
 //! **Time-scaling** as the last resort (corner pieces and the line pieces next to them that
-//! do not end at rest are planned with the braking reserve for it). The timer plays the
+//! neither start nor end at rest are planned with the braking reserve for it). The timer plays the
 //! nominal trajectory `q(s)` at path time `s(t)` with the time-scale `σ = ds/dt ∈ [0, 1]`.
 //! Running is σ = 1. Braking brings σ to 0 with the time-optimal jerk-limited transfer under
 //! `|σ'| ≤ D`, `|σ''| ≤ E`; resuming brings it back to 1 the same way. The joint state is
@@ -47,6 +47,11 @@
 //! any state of the piece's own motion, itself a stop under the same limits, it ends before
 //! the segment's end; from the slower scaled states the tests reach it does too), or the
 //! quickest move to rest at the segment's end. `rest_point` predicts the same.
+//!
+//! **At departing pieces.** A line piece that leaves a rest point into a corner is planned
+//! at the full limits too. Time-scaling never reaches it (it starts at a rest point). A brake
+//! on it is a 1-D stop along it, or runs on at σ = 1 to a line piece where a stop fits, or
+//! to its own end and time-scales from there (`Switch::Scale`), whichever rests sooner.
 //!
 //! # Performance
 //! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation.

@@ -71,9 +71,9 @@
 //! that reaches it turns into a 1-D one there. So is one that *departs* from rest into a
 //! corner: time-scaling never reaches it (it starts at a rest point), and a brake on it
 //! stops along its segment, or runs on to a line piece where a stop fits or to its own end
-//! and time-scales from there. So a path of two waypoints takes exactly as long as one `motion::Line`,
-//! and the corner choice weighs a stop's full-limit segments against a corner piece's
-//! reserve.
+//! and time-scales from there. So a path of two waypoints takes exactly as long as one
+//! `motion::Line`, and the corner choice weighs a stop's full-limit segments against a
+//! corner piece's reserve.
 //!
 //! # Performance
 //! Planning allocates nothing; its cost is dominated by the line pieces of the turn choice
@@ -209,9 +209,8 @@ pub struct WaypointInput {
     pub weights: Joints,
     /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
     /// [0.01, 0.9], on the pieces that may be time-scaled (corner pieces and the line pieces
-    /// next to them that do not end at rest); default 0.05. Larger is a quicker time-scaled
-    /// brake and resume, and a slower
-    /// nominal trajectory.
+    /// next to them that neither start nor end at rest); default 0.05. Larger is a quicker
+    /// time-scaled brake and resume, and a slower nominal trajectory.
     pub brake_reserve: f64,
 }
 
