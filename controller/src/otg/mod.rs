@@ -22,7 +22,8 @@
 //! - [`sync`]: validation, synchronization, [`Trajectory`].
 //! - [`online`]: the per-cycle [`Otg`] interface.
 //! - [`waypoints`]: trajectories through waypoints inside a corridor; [`blend`]: their
-//!   corner blends; [`path_timer`]: executing them with braking along the path.
+//!   corner blends; [`path_timer`]: executing them with braking along the path; [`scale`]:
+//!   its time-scale motions and their limits (the staged stop).
 //! - [`eval`]: fixture-format evaluation and the re-plan loop (not real-time; allocates).
 
 pub mod blend;
@@ -34,6 +35,7 @@ pub mod path_timer;
 pub mod profile;
 pub mod reversal;
 pub mod roots;
+pub mod scale;
 pub mod step1;
 pub mod step2;
 pub mod sync;

@@ -31,8 +31,11 @@
 //! `J_k + 3·A_k·D + V_k·E ≤ jmax_k` for every joint. The peaks of the whole trajectory
 //! ([`WaypointTrajectory::scaled_peaks`]) give limits valid anywhere; each brake and resume
 //! fits larger ones to its own stretch (`fit_scale`). The reserve
-//! ([`super::waypoints::WaypointInput::brake_reserve`]) keeps both positive. A resume asked
-//! for during a time-scaled brake starts once that brake is at rest.
+//! ([`super::waypoints::WaypointInput::brake_reserve`]) keeps both positive. A time-scaled
+//! brake from the nominal trajectory is a *staged stop* ([`super::scale`]): as σ falls past
+//! fixed levels it re-fits D and E to the headroom the nominal terms (`σ²`, `σ³`) leave,
+//! under the same stretch's peaks, which rests about 6× sooner than one transfer. A resume
+//! asked for during a time-scaled brake starts once that brake is at rest.
 //!
 //! **At rest points.** Where the nominal trajectory is at rest (its start, every stop, its
 //! end) the state is rest whatever σ is. A time-scaled brake that reaches one is held there,
@@ -60,6 +63,7 @@
 //! piece runs one one-joint calculation (about a microsecond). No allocation.
 
 use super::profile::{Profile, Pva};
+use super::scale::{Scale, stage_limits, staged_stop};
 use super::sync::{Trajectory, calculate};
 use super::transfer::{Transfer, transfer};
 use super::types::{Input, Joints, KinState, MAX_DOFS};
@@ -118,8 +122,8 @@ pub struct PathTimer {
     /// Time-scale and its derivative now.
     sigma: f64,
     sigma_dot: f64,
-    /// The running time-scale transfer: p = path time since `s0`, v = σ, a = σ'.
-    scale: Profile,
+    /// The running time-scale motion: p = path time since `s0`, v = σ, a = σ'.
+    scale: Scale,
     s0: f64,
     tau: f64,
     /// The landing line piece the running time-scale transfer would run into, where it
@@ -130,6 +134,8 @@ pub struct PathTimer {
     e: f64,
     /// Limits of σ' and σ'' that hold over the whole trajectory.
     global: (f64, f64),
+    /// Duration of the staged stop from σ = 1 under the whole trajectory's peaks.
+    global_stop: f64,
     duration: f64,
     /// Set while the motion is a 1-D stop or restart on a line piece.
     line: Option<LineMotion>,
@@ -149,6 +155,13 @@ impl PathTimer {
     /// A timer at rest at the start of `traj`, running (call [`PathTimer::advance`]).
     pub fn new(traj: &WaypointTrajectory) -> PathTimer {
         let (d, e) = global_scale_limits(traj);
+        let global_stop = staged_stop(
+            traj.limits(),
+            traj.dofs(),
+            |k| traj.scaled_peaks(k),
+            SIGMA_ONE,
+        )
+        .map_or(transfer(1.0, 0.0, 0.0, e, d).dur, |(sc, _)| sc.duration());
         PathTimer {
             phase: if traj.duration() > 0.0 {
                 PathPhase::Running
@@ -158,13 +171,14 @@ impl PathTimer {
             s: 0.0,
             sigma: 1.0,
             sigma_dot: 0.0,
-            scale: Profile::default(),
+            scale: Scale::default(),
             s0: 0.0,
             tau: 0.0,
             land: None,
             d,
             e,
             global: (d, e),
+            global_stop,
             duration: traj.duration(),
             line: None,
             resume_pending: false,
@@ -191,7 +205,7 @@ impl PathTimer {
             Some(lm) => {
                 // The nominal line piece is monotone in its arc length.
                 let p = traj.piece(lm.piece);
-                p.t0 + time_at(&p.profile, lm.now().p, p.profile.duration())
+                p.t0 + time_at(|t| p.profile.at(t).p, lm.now().p, p.profile.duration())
             }
         }
     }
@@ -527,7 +541,7 @@ impl PathTimer {
     fn deferred_stop(&self, traj: &WaypointTrajectory) -> Option<(f64, usize, f64)> {
         let i = traj.locate(self.s);
         let here = traj.piece(i);
-        let mut scaled = transfer(1.0, 0.0, 0.0, self.global.1, self.global.0).dur;
+        let mut scaled = self.global_stop;
         if here.departs {
             scaled += here.t0 + here.profile.duration() - self.s;
         }
@@ -567,6 +581,16 @@ impl PathTimer {
     /// next landing piece at the latest, where time-scaling ends (so that stretch is always
     /// valid).
     fn fit_scale(&self, traj: &WaypointTrajectory, resume: bool) -> (f64, f64) {
+        self.fit_scale_over(traj, resume).0
+    }
+
+    /// [`Self::fit_scale`] with the peaks of the stretch it fitted the limits to (`None`: the
+    /// whole trajectory's).
+    fn fit_scale_over(
+        &self,
+        traj: &WaypointTrajectory,
+        resume: bool,
+    ) -> ((f64, f64), Option<[Joints; 3]>) {
         let (sg, sd) = (self.sigma, self.sigma_dot);
         let span = |d: f64, e: f64| {
             if resume {
@@ -586,23 +610,42 @@ impl PathTimer {
         for _ in 0..24 {
             let w_now = w.min(to_rest);
             let pk = traj.peaks_between(self.s, self.s + w_now);
-            let (d, e) = scale_limits(traj, |k| [pk[0][k], pk[1][k], pk[2][k]]);
+            let (d, e) = scale_limits(traj, |k| peaks_of(&pk, k));
             let usable = d > global.0 && e > 0.0 && sd.abs() <= d;
             if usable && (w_now >= to_rest || span(d, e) * (1.0 + 1e-9) <= w_now) {
-                return (d, e);
+                return ((d, e), Some(pk));
             }
             if w_now >= longest {
                 break;
             }
             w *= 2.0;
         }
-        global
+        (global, None)
     }
 
-    /// A time-scaled brake from here, under the limits fitted to the stretch it covers.
+    /// A time-scaled brake from here: the staged stop ([`super::scale`]) under the peaks of
+    /// the stretch the limits were fitted to, where it is quicker than the one transfer
+    /// under those limits and covers no more of the path (so it stays within that stretch);
+    /// else that transfer.
     fn start_brake_scale(&mut self, traj: &WaypointTrajectory) {
-        (self.d, self.e) = self.fit_scale(traj, false);
+        let ((d, e), pk) = self.fit_scale_over(traj, false);
+        (self.d, self.e) = (d, e);
         self.start_scale(traj, 0.0);
+        let from = Pva {
+            p: 0.0,
+            v: self.sigma,
+            a: self.sigma_dot,
+        };
+        let staged = match &pk {
+            Some(pk) => staged_stop(traj.limits(), traj.dofs(), |k| peaks_of(pk, k), from),
+            None => staged_stop(traj.limits(), traj.dofs(), |k| traj.scaled_peaks(k), from),
+        };
+        if let Some((sc, _)) = staged
+            && sc.duration() < self.scale.duration()
+            && sc.last().p <= self.scale.last().p
+        {
+            self.scale = sc;
+        }
     }
 
     fn start_scale(&mut self, traj: &WaypointTrajectory, target: f64) {
@@ -612,7 +655,7 @@ impl PathTimer {
             v: self.sigma,
             a: self.sigma_dot,
         };
-        self.scale = Profile::of_transfer(start, &tr);
+        self.scale = Scale::single(start, tr);
         self.s0 = self.s;
         self.tau = 0.0;
         self.land = traj.landing_after(self.s);
@@ -633,7 +676,7 @@ impl PathTimer {
             return None;
         }
         // The path time s0 + scale.p is monotone (σ ≥ 0).
-        let hi = time_at(&self.scale, target, hi);
+        let hi = time_at(|t| self.scale.at(t).p, target, hi);
         let st = self.scale.at(hi);
         let (sg, sd) = (st.v.clamp(0.0, 1.0), st.a);
         let nom = p.profile.at(0.0);
@@ -729,13 +772,13 @@ impl PathTimer {
     }
 }
 
-/// The first time in `[0, hi]` at which the nondecreasing position of `prof` reaches
+/// The first time in `[0, hi]` at which the nondecreasing position `pos(t)` reaches
 /// `target` (bisection; `hi` when it does not before).
-fn time_at(prof: &Profile, target: f64, hi: f64) -> f64 {
+fn time_at(pos: impl Fn(f64) -> f64, target: f64, hi: f64) -> f64 {
     let (mut lo, mut hi) = (0.0, hi);
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
-        if prof.at(mid).p < target {
+        if pos(mid) < target {
             lo = mid;
         } else {
             hi = mid;
@@ -883,49 +926,22 @@ fn global_scale_limits(traj: &WaypointTrajectory) -> (f64, f64) {
 }
 
 /// Limits D, E with `A_k + V_k D ≤ amax_k` and `J_k + 3 A_k D + V_k E ≤ jmax_k` for the
-/// peaks `[V_k, A_k, J_k]` of joint k. The jerk budget is shared between D and E: of the
-/// splits that give D 50–95 % of its largest value, the one with the quickest stop from
-/// σ = 1 is taken.
+/// peaks `[V_k, A_k, J_k]` of joint k: [`stage_limits`] at σ = 1 for a stop from σ = 1
+/// (zero without a reserve, which validation rules out).
 fn scale_limits(traj: &WaypointTrajectory, peaks: impl Fn(usize) -> [f64; 3]) -> (f64, f64) {
-    let l = traj.limits();
-    let mut d_max = f64::INFINITY;
-    for k in 0..traj.dofs() {
-        let [v, a, j] = peaks(k);
-        if v > 0.0 {
-            d_max = d_max.min(((l.max_acceleration[k] - a) / v).max(0.0));
-        }
-        if a > 0.0 {
-            d_max = d_max.min(((l.max_jerk[k] - j) / (3.0 * a)).max(0.0));
-        }
-    }
-    // No time-scaled piece, or one that never moves: any finite scale limits will do.
-    let cap = 1e6;
-    let d_max = if d_max.is_finite() {
-        d_max.min(cap)
-    } else {
-        cap
-    };
-    let e_for = |d: f64| {
-        let mut e = f64::INFINITY;
-        for k in 0..traj.dofs() {
-            let [v, a, j] = peaks(k);
-            if v > 0.0 {
-                e = e.min(((l.max_jerk[k] - j - 3.0 * a * d) / v).max(0.0));
-            }
-        }
-        if e.is_finite() { e.min(cap) } else { cap }
-    };
-    let mut best = (0.5 * d_max, e_for(0.5 * d_max));
-    let mut best_t = transfer(1.0, 0.0, 0.0, best.1, best.0).dur;
-    for f in [0.6, 0.7, 0.8, 0.9, 0.95] {
-        let d = f * d_max;
-        let e = e_for(d);
-        let t = transfer(1.0, 0.0, 0.0, e, d).dur;
-        if e > 0.0 && t < best_t {
-            (best, best_t) = ((d, e), t);
-        }
-    }
-    best
+    stage_limits(traj.limits(), traj.dofs(), peaks, 1.0, SIGMA_ONE, None).unwrap_or((0.0, 0.0))
+}
+
+/// Running at σ = 1: where a brake from the nominal trajectory starts.
+const SIGMA_ONE: Pva = Pva {
+    p: 0.0,
+    v: 1.0,
+    a: 0.0,
+};
+
+/// Joint k's `[V_k, A_k, J_k]` from peaks laid out as `[velocities, accelerations, jerks]`.
+fn peaks_of(pk: &[Joints; 3], k: usize) -> [f64; 3] {
+    [pk[0][k], pk[1][k], pk[2][k]]
 }
 
 #[cfg(test)]
@@ -1160,7 +1176,7 @@ mod tests {
         let land = landing_piece(&traj);
         let t_land = traj.piece(land).t0;
         let ticks = (traj.duration() / DT) as usize;
-        let (mut braked, mut resumed) = (0, 0);
+        let (mut braked, mut resumed, mut staged) = (0, 0, 0);
         for k in 1..ticks {
             let mut t = PathTimer::new(&traj);
             for _ in 0..k {
@@ -1173,9 +1189,15 @@ mod tests {
                 // At the full limits: never time-scaled (the next test).
                 continue;
             }
-            // Force time-scaling where `brake` would choose a 1-D stop ahead.
-            (t.d, t.e) = t.fit_scale(&traj, false);
-            t.start_scale(&traj, 0.0);
+            // Force time-scaling where `brake` would choose a 1-D stop ahead: on every other
+            // tick one transfer, else the staged stop.
+            if k % 2 == 0 {
+                (t.d, t.e) = t.fit_scale(&traj, false);
+                t.start_scale(&traj, 0.0);
+            } else {
+                t.start_brake_scale(&traj);
+            }
+            let is_staged = t.scale.stages() > 1;
             t.phase = PathPhase::Braking;
             let mut predicted = [0.0; MAX_DOFS];
             t.rest_point(&traj, &mut predicted);
@@ -1188,6 +1210,7 @@ mod tests {
             }
             if t.line.is_some() {
                 braked += 1;
+                staged += usize::from(is_staged);
                 continue;
             }
             // Held by time-scaling before the landing piece: the resume time-scales too.
@@ -1204,10 +1227,13 @@ mod tests {
             });
             resumed += usize::from(switched);
         }
-        eprintln!("{braked} brakes and {resumed} resumes switched on the landing piece");
+        eprintln!(
+            "{braked} brakes and {resumed} resumes switched on the landing piece; \
+             {staged} of those brakes staged"
+        );
         assert!(
-            braked > 0 && resumed > 0,
-            "{braked} brakes and {resumed} resumes switched"
+            braked > 0 && resumed > 0 && staged > 0,
+            "{braked} brakes and {resumed} resumes switched, {staged} staged"
         );
     }
 
@@ -1368,5 +1394,36 @@ mod tests {
             scaled > 0,
             "{here} here, {deferred} deferred, {scaled} time-scaled"
         );
+        // Those time-scaled brakes are staged stops (`super::scale`): each rests sooner than
+        // one transfer under its first stage's limits would.
+        let t_corner = traj.piece(0).profile.duration();
+        let (mut worst, mut n): (f64, usize) = (0.0, 0);
+        for k in (1..(t_corner / DT) as usize).rev().take(60) {
+            let mut t = PathTimer::new(&traj);
+            for _ in 0..k {
+                t.advance(&traj, DT);
+            }
+            t.brake(&traj);
+            if !matches!(t.deferred, Some((_, Switch::Scale))) {
+                continue;
+            }
+            let mut took = 0.0;
+            while t.deferred.is_some() {
+                t.advance(&traj, DT);
+                took += DT;
+            }
+            let (d, e) = t.scale_limits();
+            let one = took + transfer(1.0, 0.0, 0.0, e, d).dur;
+            assert!(t.scale.stages() > 1, "tick {k}: one stage");
+            while !t.is_at_rest() {
+                t.advance(&traj, DT);
+                took += DT;
+            }
+            worst = worst.max(took / one);
+            n += 1;
+        }
+        eprintln!("{n} staged brakes: at worst {worst:.3} of one transfer's time to rest");
+        // Measured 0.16 (0.86 s against 5.6 s).
+        assert!(n > 0 && worst < 0.3, "{n} brakes, worst {worst}");
     }
 }

@@ -1,0 +1,303 @@
+//! Time-scale motions of the path timer ([`super::path_timer`]) and their limits.
+//!
+//! The timer plays the nominal trajectory `q(s)` at path time `s(t)` with the time-scale
+//! `σ = ds/dt`. The joint acceleration is `q''·σ² + q'·σ'` and the jerk
+//! `q'''·σ³ + 3·q''·σ·σ' + q'·σ''`, so with the peaks `V_k`, `A_k`, `J_k` of `|q'_k|`,
+//! `|q''_k|`, `|q'''_k|` over the stretch of path a transfer of σ covers, every joint keeps its
+//! limits while `σ ≤ h`, `|σ'| ≤ D` and `|σ''| ≤ E` whenever
+//! `A_k·h² + V_k·D ≤ amax_k` and `J_k·h³ + 3·A_k·h·D + V_k·E ≤ jmax_k`.
+//!
+//! At σ = 1 (h = 1) only the planning's braking reserve is left for D and E, so a brake that
+//! kept its first limits to rest would be slow: from a trajectory at 95 % of its limits, 20×
+//! a direct stop (without the jerk). But the nominal terms shrink with σ² and σ³ as the brake
+//! slows down, so a **staged stop** re-fits the limits at falling levels of σ
+//! ([`STAGE_AT`]): each stage runs the time-optimal transfer of σ to rest under the limits
+//! valid for σ at or below where the stage starts, until σ reaches the next level. In the
+//! same model its stop takes 2.9× a direct stop instead of 20×; docs/otg.md has the
+//! measured brakes.
+
+use super::profile::Pva;
+use super::transfer::{Transfer, transfer};
+use super::types::{Limits, MAX_DOFS};
+
+/// Most stages of a time-scale motion.
+pub const STAGES: usize = 7;
+
+/// The levels of σ at which a staged stop hands over to its next stage. They minimize the
+/// stop time `Σ (h_i − h_{i+1}) / D(h_i)` with `D(h) ∝ 1 − 0.95·h²` (no jerk limit, a
+/// trajectory at 95 % of its acceleration limits, the default reserve): 2.91 against 20 for
+/// one stage.
+pub const STAGE_AT: [f64; STAGES - 1] = [0.99, 0.97, 0.93, 0.86, 0.75, 0.55];
+
+/// A time-scale motion: position = path time since its start, velocity = σ, acceleration
+/// = σ'. One transfer (a resume, or a brake under one set of limits), or the stages of a
+/// staged stop, each a transfer played from its start time until the next stage starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Scale {
+    /// Each stage's start state and transfer.
+    start: [Pva; STAGES],
+    tr: [Transfer; STAGES],
+    /// Start time of each stage.
+    t0: [f64; STAGES],
+    /// Number of stages (a default motion has one of no length, at rest).
+    n: usize,
+}
+
+impl Scale {
+    /// One transfer from `start`.
+    pub fn single(start: Pva, tr: Transfer) -> Scale {
+        let mut s = Scale::default();
+        s.push(0.0, start, tr);
+        s
+    }
+
+    fn push(&mut self, t0: f64, start: Pva, tr: Transfer) {
+        // The stage count is bounded by the callers' loops (at most STAGES).
+        if let Some(i) = (self.n < STAGES).then_some(self.n) {
+            self.start[i] = start;
+            self.tr[i] = tr;
+            self.t0[i] = t0;
+            self.n += 1;
+        }
+    }
+
+    /// The state at time `t`, extended after the end with the final acceleration.
+    pub fn at(&self, t: f64) -> Pva {
+        if self.n == 0 {
+            return Pva::default();
+        }
+        // The stages start in increasing order; the first one at 0.
+        let i = self.t0[1..self.n].partition_point(|&t0| t0 <= t);
+        transfer_at(self.start[i], &self.tr[i], t - self.t0[i])
+    }
+
+    /// Duration.
+    pub fn duration(&self) -> f64 {
+        match self.n {
+            0 => 0.0,
+            n => self.t0[n - 1] + self.tr[n - 1].dur,
+        }
+    }
+
+    /// The end state.
+    pub fn last(&self) -> Pva {
+        self.at(self.duration())
+    }
+
+    /// Number of stages.
+    pub fn stages(&self) -> usize {
+        self.n
+    }
+}
+
+/// The state `t` after `start` of the transfer `tr` (jerk `tr.j`, 0, `−tr.j` over its three
+/// phases), extended after its end with the final acceleration.
+fn transfer_at(start: Pva, tr: &Transfer, t: f64) -> Pva {
+    let mut st = start;
+    let mut left = t.max(0.0);
+    for (j, d) in [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])] {
+        let d = d.max(0.0);
+        if left <= d {
+            return st.advance(j, left);
+        }
+        st = st.advance(j, d);
+        left -= d;
+    }
+    st.advance(0.0, left)
+}
+
+/// The limits `(D, E)` of σ' and σ'' for a transfer of σ from `from` (σ, σ') to rest that
+/// hold while σ ≤ `h`, for the peaks `[V_k, A_k, J_k]` of joint k (see the module doc).
+///
+/// The jerk budget is shared between D and E: of the splits that give D 50–95 % of its
+/// largest value (and `prev`, the previous stage's D, which keeps a later stage at least as
+/// quick as running on under the previous stage's limits), the one with the quickest
+/// transfer is taken. A split must keep `|σ'|` within D and must not make the transfer pass
+/// below σ = 0 (`σ ≥ σ'²/2E`). `None` when no split does (E = 0: no reserve).
+pub fn stage_limits(
+    limits: &Limits,
+    dofs: usize,
+    peaks: impl Fn(usize) -> [f64; 3],
+    h: f64,
+    from: Pva,
+    prev: Option<f64>,
+) -> Option<(f64, f64)> {
+    let (h2, h3) = (h * h, h * h * h);
+    let dofs = dofs.min(MAX_DOFS);
+    let mut d_max = f64::INFINITY;
+    for k in 0..dofs {
+        let [v, a, j] = peaks(k);
+        if v > 0.0 {
+            d_max = d_max.min(((limits.max_acceleration[k] - a * h2) / v).max(0.0));
+        }
+        if a > 0.0 && h > 0.0 {
+            d_max = d_max.min(((limits.max_jerk[k] - j * h3) / (3.0 * a * h)).max(0.0));
+        }
+    }
+    // No time-scaled piece, or one that never moves: any finite scale limits will do.
+    let cap = 1e6;
+    let d_max = if d_max.is_finite() {
+        d_max.min(cap)
+    } else {
+        cap
+    };
+    let e_for = |d: f64| {
+        let mut e = f64::INFINITY;
+        for k in 0..dofs {
+            let [v, a, j] = peaks(k);
+            if v > 0.0 {
+                e = e.min(((limits.max_jerk[k] - j * h3 - 3.0 * a * h * d) / v).max(0.0));
+            }
+        }
+        if e.is_finite() { e.min(cap) } else { cap }
+    };
+    let prev = prev.filter(|&d| d <= d_max);
+    let splits = [0.5, 0.6, 0.7, 0.8, 0.9, 0.95].map(|f| f * d_max);
+    let mut best: Option<((f64, f64), f64)> = None;
+    for d in splits.into_iter().chain(prev) {
+        let e = e_for(d);
+        let above_zero = from.a >= 0.0 || from.v >= from.a * from.a / (2.0 * e);
+        if !(e > 0.0 && from.a.abs() <= d && above_zero) {
+            continue;
+        }
+        let t = transfer(from.v, from.a, 0.0, e, d).dur;
+        if best.is_none_or(|(_, bt)| t < bt) {
+            best = Some(((d, e), t));
+        }
+    }
+    best.map(|(de, _)| de)
+}
+
+/// The staged stop (see the module doc) from σ = `from.v` (at most 1), σ' = `from.a` (at
+/// most 0) for the peaks `[V_k, A_k, J_k]` of joint k over the stretch it covers, with its
+/// first stage's limits. `None` when a stage has no limits.
+pub fn staged_stop(
+    limits: &Limits,
+    dofs: usize,
+    peaks: impl Fn(usize) -> [f64; 3],
+    from: Pva,
+) -> Option<(Scale, (f64, f64))> {
+    if !(from.v <= 1.0 && from.a <= 0.0) {
+        return None;
+    }
+    let mut out = Scale::default();
+    let mut st = Pva { p: 0.0, ..from };
+    let (mut t, mut first, mut prev) = (0.0, None, None);
+    for _ in 0..STAGES {
+        // σ falls monotonically (σ' ≤ 0 and the transfer does not pass below 0), so σ stays
+        // at or below where the stage starts.
+        let (d, e) = stage_limits(limits, dofs, &peaks, st.v, st, prev)?;
+        first.get_or_insert((d, e));
+        let tr = transfer(st.v, st.a, 0.0, e, d);
+        out.push(t, st, tr);
+        // The next level below σ; none left: this stage runs to rest.
+        let Some(&level) = STAGE_AT.iter().find(|&&l| l < st.v * (1.0 - 1e-9)) else {
+            break;
+        };
+        let Some(tc) = time_to_speed(st, &tr, level) else {
+            break;
+        };
+        st = transfer_at(st, &tr, tc);
+        st.v = level;
+        t += tc;
+        prev = Some(d);
+    }
+    first.map(|de| (out, de))
+}
+
+/// The first time at which the velocity of the transfer `tr` from `start`, nonincreasing,
+/// falls to `level`, or `None` when it stays above it.
+fn time_to_speed(start: Pva, tr: &Transfer, level: f64) -> Option<f64> {
+    let (mut st, mut t0) = (start, 0.0);
+    for (j, d) in [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])] {
+        let d = d.max(0.0);
+        let end = st.advance(j, d);
+        if st.v <= level {
+            return Some(t0);
+        }
+        if end.v <= level {
+            // v(τ) = st.v + st.a·τ + j·τ²/2 falls through `level` once in [0, d].
+            let (mut lo, mut hi) = (0.0, d);
+            for _ in 0..52 {
+                let mid = 0.5 * (lo + hi);
+                if st.advance(j, mid).v > level {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return Some(t0 + hi);
+        }
+        st = end;
+        t0 += d;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits() -> Limits {
+        let mut l = Limits::default();
+        l.max_velocity[0] = 1.0;
+        l.max_acceleration[0] = 1.0;
+        l.max_jerk[0] = 10.0;
+        l
+    }
+
+    /// One joint whose nominal motion is at 95 % of its acceleration and jerk limits, at
+    /// speed 0.5.
+    fn peaks(_: usize) -> [f64; 3] {
+        [0.5, 0.95, 9.5]
+    }
+
+    #[test]
+    fn a_staged_stop_keeps_each_stage_within_the_limits_valid_where_it_runs_and_is_quicker() {
+        let l = limits();
+        let from = Pva {
+            p: 0.0,
+            v: 1.0,
+            a: 0.0,
+        };
+        let (sc, (d0, e0)) = staged_stop(&l, 1, peaks, from).unwrap();
+        let single = transfer(1.0, 0.0, 0.0, e0, d0).dur;
+        assert!(sc.stages() == STAGES, "{} stages", sc.stages());
+        assert!(
+            sc.duration() < 0.25 * single,
+            "staged {} against one stage {single}",
+            sc.duration()
+        );
+        // Sampled: σ falls from 1 to 0, and the joint's acceleration and jerk bounds hold
+        // with the nominal peaks at the stage's own σ level.
+        let [v, a, j] = peaks(0);
+        let n = 20_000;
+        let mut prev = sc.at(0.0);
+        for i in 1..=n {
+            let t = sc.duration() * i as f64 / n as f64;
+            let s = sc.at(t);
+            assert!(s.v <= prev.v + 1e-12 && s.v >= -1e-12, "σ monotone at {t}");
+            let acc = a * s.v * s.v + v * s.a.abs();
+            assert!(acc <= 1.0 + 1e-9, "acceleration {acc} at {t}");
+            let sdd = (s.a - prev.a) / (sc.duration() / n as f64);
+            let jerk = j * s.v.powi(3) + 3.0 * a * s.v * s.a.abs() + v * sdd.abs();
+            assert!(jerk <= 10.0 * (1.0 + 1e-3), "jerk {jerk} at {t}");
+            prev = s;
+        }
+        assert!(sc.last().v.abs() < 1e-9 && sc.last().a.abs() < 1e-9);
+    }
+
+    #[test]
+    fn without_a_reserve_there_are_no_limits() {
+        let full = |_: usize| [0.5, 1.0, 10.0];
+        let from = Pva {
+            p: 0.0,
+            v: 1.0,
+            a: 0.0,
+        };
+        assert!(staged_stop(&limits(), 1, full, from).is_none());
+        // Moving up, or faster than the path: not a staged stop.
+        let up = Pva { a: 0.1, ..from };
+        assert!(staged_stop(&limits(), 1, peaks, up).is_none());
+    }
+}
