@@ -31,7 +31,7 @@ use crate::otg::{
 
 /// The share of amax and jmax a blended move keeps free for braking along its path
 /// ([`WaypointInput::brake_reserve`]).
-pub const BRAKE_RESERVE: f64 = 0.05;
+pub const BRAKE_RESERVE: f64 = 0.02;
 
 /// What a program's timing takes besides the path itself.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -13,8 +13,9 @@
 #![allow(clippy::unwrap_used)]
 
 use controller::motion::{JointLimits, Line};
+use controller::otg::scale::staged_stop;
 use controller::otg::{
-    KinState, Limits, MAX_DOFS, PathPhase, PathTimer, WaypointInput, WaypointTrajectory,
+    KinState, Limits, MAX_DOFS, PathPhase, PathTimer, Pva, WaypointInput, WaypointTrajectory,
     polyline_distance,
 };
 use rand::{Rng, SeedableRng};
@@ -346,13 +347,14 @@ fn random_polylines_stay_inside_the_corridor_and_the_limits_and_end_exactly() {
          max sampled deviation / delta {dev_ratio:.3}; {stops} stops at {corners} corners; \
          {over}"
     );
-    // Regression bounds over the measured 0.754 (median; the issue's target is 0.8) and
-    // 0.832 (max, seed 12; every other polyline is within 0.8): 0.8 is not met on every
-    // polyline at this δ (docs/otg.md). Before: 0.754 / 0.834 with the departing line pieces
-    // at the reserve, 0.771 / 0.840 without boosted corners, 0.772 / 0.842 with the landing
-    // line pieces at the reserve, 0.788 / 0.855 without the leading and trailing staggered
-    // corners, 0.843 / 0.887 with ramp corners, 0.922 / 1.000 with blends and stops only.
-    assert!(med <= 0.76 && max <= 0.835, "ratio median {med}, max {max}");
+    // Regression bounds over the measured 0.747 (median; the issue's target is 0.8) and
+    // 0.823 (max, seed 12; every other polyline is within 0.8): 0.8 is not met on every
+    // polyline at this δ (docs/otg.md). Before: 0.754 / 0.832 at the reserve 0.05, 0.754 /
+    // 0.834 with the departing line pieces at the reserve, 0.771 / 0.840 without boosted
+    // corners, 0.772 / 0.842 with the landing line pieces at the reserve, 0.788 / 0.855
+    // without the leading and trailing staggered corners, 0.843 / 0.887 with ramp corners,
+    // 0.922 / 1.000 with blends and stops only.
+    assert!(med <= 0.75 && max <= 0.825, "ratio median {med}, max {max}");
 }
 
 /// The duration ratio on a second population: the same draws with each turn of 10°–120°
@@ -404,7 +406,7 @@ fn duration_ratio_sweep() {
     ];
     for ((shortest, longest), deltas) in cases {
         for &delta in deltas {
-            for reserve in [0.2, 0.1, 0.05, 0.01] {
+            for reserve in [0.2, 0.1, 0.05, 0.02, 0.01] {
                 let mut ratios = Vec::new();
                 let (mut corners, mut stops) = (0, 0);
                 for seed in 0..24 {
@@ -713,12 +715,22 @@ fn invalid_input_is_a_clean_error() {
 fn brake_time_sweep() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (mut ratios, mut global_ratios, mut times) = (Vec::new(), Vec::new(), Vec::new());
+    let mut staged = Vec::new();
     let mut lost = Vec::new();
     for seed in 0..24 {
         let inp = polyline(seed);
         let traj = plan(&inp);
         let (dg, eg) = PathTimer::new(&traj).scale_limits();
         let global = controller::otg::transfer::transfer(1.0, 0.0, 0.0, eg, dg).dur;
+        let from = Pva {
+            p: 0.0,
+            v: 1.0,
+            a: 0.0,
+        };
+        let peaks = |k: usize| traj.scaled_peaks(k);
+        if let Some((sc, _)) = staged_stop(traj.limits(), traj.dofs(), peaks, from) {
+            staged.push(sc.duration() / global);
+        }
         let (corners, stops) = traj.corner_counts();
         let blends = corners > stops;
         for _ in 0..50 {
@@ -784,7 +796,15 @@ fn brake_time_sweep() {
         pct(&mut lost, 0.9),
         pct(&mut lost, 1.0)
     );
-    // Measured 1.00 and 1.51 (8.4 and 21 with the whole path's limits), and 0.27 s.
+    // Every path has a staged stop under its whole peaks (the reserve leaves room).
+    assert_eq!(staged.len(), 24);
+    eprintln!(
+        "the whole path's staged stop from sigma = 1 over one transfer's: p50 {:.3}, max {:.3}",
+        pct(&mut staged, 0.5),
+        pct(&mut staged, 1.0)
+    );
+    // Measured 1.00 and 2.20, and 0.44 s (at the reserve 0.02; 1.00 and 1.51, and 0.27 s at
+    // 0.2 before the two-motion corners).
     assert!(pct(&mut ratios, 0.5) < 1.2 && pct(&mut ratios, 0.9) < 2.5);
     assert!(pct(&mut lost, 0.9) < 0.6);
 }

@@ -1246,6 +1246,9 @@ mod tests {
     #[test]
     fn a_second_brake_in_a_restart_replaces_a_pending_one() {
         let (mut inp, _) = corner_path();
+        // The corner this scenario needs is planned at the reserve 0.05 (at 0.02 no brake in
+        // the restart is left pending).
+        inp.brake_reserve = 0.05;
         let a = 20f64.to_radians();
         inp.waypoints[1][0] = 1.0;
         inp.waypoints[2][0] = 1.0 - 0.5 * a.cos();
@@ -1375,6 +1378,9 @@ mod tests {
     #[test]
     fn a_brake_on_a_departing_piece_before_a_long_zigzag_time_scales_after_it() {
         let (mut inp, _) = corner_path();
+        // At the default reserve (0.02) the corners are quicker and the run on to the
+        // landing piece beats time-scaling; at 0.05 it does not.
+        inp.brake_reserve = 0.05;
         inp.count = 33;
         inp.waypoints[1] = [0.0; MAX_DOFS];
         inp.waypoints[1][0] = 1.0;

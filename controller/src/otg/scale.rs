@@ -7,14 +7,15 @@
 //! limits while `σ ≤ h`, `|σ'| ≤ D` and `|σ''| ≤ E` whenever
 //! `A_k·h² + V_k·D ≤ amax_k` and `J_k·h³ + 3·A_k·h·D + V_k·E ≤ jmax_k`.
 //!
-//! At σ = 1 (h = 1) only the planning's braking reserve is left for D and E, so a brake that
-//! kept its first limits to rest would be slow: from a trajectory at 95 % of its limits, 20×
-//! a direct stop (without the jerk). But the nominal terms shrink with σ² and σ³ as the brake
-//! slows down, so a **staged stop** re-fits the limits at falling levels of σ
-//! ([`STAGE_AT`]): each stage runs the time-optimal transfer of σ to rest under the limits
-//! valid for σ at or below where the stage starts, until σ reaches the next level. In the
-//! same model its stop takes 2.9× a direct stop instead of 20×; docs/otg.md has the
-//! measured brakes.
+//! At σ = 1 (h = 1) only the planning's braking reserve r is left for D and E, so a brake
+//! that kept its first limits to rest would be slow: without the jerk limit, from a
+//! trajectory at 1 − r of its acceleration limits, 1/r times a direct stop (20× at r = 0.05).
+//! But the nominal terms shrink with σ² and σ³ as the brake slows down, so a **staged stop**
+//! re-fits the limits at falling levels of σ ([`STAGE_AT`]): each stage runs the time-optimal
+//! transfer of σ to rest under the limits valid for σ at or below where the stage starts,
+//! until σ reaches the next level. In the same model its stop takes about 3× a direct stop;
+//! with the jerk limit the first percent of σ is the slow part (the jerk reserve is small).
+//! docs/otg.md has the measured brakes.
 
 use super::profile::Pva;
 use super::transfer::{Transfer, transfer};
@@ -23,10 +24,12 @@ use super::types::{Limits, MAX_DOFS};
 /// Most stages of a time-scale motion.
 pub const STAGES: usize = 7;
 
-/// The levels of σ at which a staged stop hands over to its next stage. They minimize the
-/// stop time `Σ (h_i − h_{i+1}) / D(h_i)` with `D(h) ∝ 1 − 0.95·h²` (no jerk limit, a
-/// trajectory at 95 % of its acceleration limits, the default reserve): 2.91 against 20 for
-/// one stage.
+/// The levels of σ at which a staged stop hands over to its next stage, closer together
+/// near 1 where the headroom grows fastest. Chosen by measurement (the whole path's staged
+/// stop from σ = 1 on the 24 test polylines at the reserve 0.02, over one transfer's time,
+/// median / max): these 0.104 / 0.116; the five levels that minimize the stop time without
+/// the jerk limit (0.978 … 0.487 at r = 0.05, 0.988 … 0.553 at r = 0.02) 0.112 / 0.126 and
+/// 0.109 / 0.119; eight levels from 0.995 to 0.35, 0.101 / 0.107.
 pub const STAGE_AT: [f64; STAGES - 1] = [0.99, 0.97, 0.93, 0.86, 0.75, 0.55];
 
 /// A time-scale motion: position = path time since its start, velocity = σ, acceleration

@@ -63,7 +63,7 @@
 //!
 //! **Braking reserve.** Corner pieces and the line pieces next to them are planned with
 //! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax; default
-//! reserve 0.05). The reserve is what lets [`super::path_timer::PathTimer`] brake them by
+//! reserve 0.02, 0.05 before the path timer's staged stops). The reserve is what lets [`super::path_timer::PathTimer`] brake them by
 //! time-scaling within the limits, which it does only as a last resort: it brakes with 1-D
 //! stops along line pieces at the full limits wherever it can, which need no reserve. A line
 //! piece that ends at rest (on a stop or the last waypoint, from rest or from a corner) is
@@ -209,7 +209,7 @@ pub struct WaypointInput {
     pub weights: Joints,
     /// Fraction of amax and jmax kept free for braking along the path by time-scaling, in
     /// [0.01, 0.9], on the pieces that may be time-scaled (corner pieces and the line pieces
-    /// next to them that neither start nor end at rest); default 0.05. Larger is a quicker
+    /// next to them that neither start nor end at rest); default 0.02. Larger is a quicker
     /// time-scaled brake and resume, and a slower nominal trajectory.
     pub brake_reserve: f64,
 }
@@ -223,7 +223,7 @@ impl Default for WaypointInput {
             limits: Limits::default(),
             delta: 0.0,
             weights: [1.0; MAX_DOFS],
-            brake_reserve: 0.05,
+            brake_reserve: 0.02,
         }
     }
 }
