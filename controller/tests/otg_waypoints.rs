@@ -798,11 +798,13 @@ fn brake_time_sweep() {
     );
     // Every path has a staged stop under its whole peaks (the reserve leaves room).
     assert_eq!(staged.len(), 24);
+    let (p50, max) = (pct(&mut staged, 0.5), pct(&mut staged, 1.0));
     eprintln!(
-        "the whole path's staged stop from sigma = 1 over one transfer's: p50 {:.3}, max {:.3}",
-        pct(&mut staged, 0.5),
-        pct(&mut staged, 1.0)
+        "the whole path's staged stop from sigma = 1 over one transfer's: p50 {p50:.3}, \
+         max {max:.3}"
     );
+    // Measured 0.104 and 0.116 at the reserve 0.02.
+    assert!(max < 0.2, "staged stop {max} of one transfer");
     // Measured 1.00 and 2.20, and 0.44 s (at the reserve 0.02; 1.00 and 1.51, and 0.27 s at
     // 0.2 before the two-motion corners).
     assert!(pct(&mut ratios, 0.5) < 1.2 && pct(&mut ratios, 0.9) < 2.5);

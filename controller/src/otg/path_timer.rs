@@ -34,8 +34,9 @@
 //! ([`super::waypoints::WaypointInput::brake_reserve`]) keeps both positive. A time-scaled
 //! brake from the nominal trajectory is a *staged stop* ([`super::scale`]): as σ falls past
 //! fixed levels it re-fits D and E to the headroom the nominal terms (`σ²`, `σ³`) leave,
-//! under the same stretch's peaks, which rests about 6× sooner than one transfer. A resume
-//! asked for during a time-scaled brake starts once that brake is at rest.
+//! under the same stretch's peaks, which rests 5–10× sooner than one transfer (docs/otg.md,
+//! "Staged stops"). A resume asked for during a time-scaled brake starts once that brake is
+//! at rest.
 //!
 //! **At rest points.** Where the nominal trajectory is at rest (its start, every stop, its
 //! end) the state is rest whatever σ is. A time-scaled brake that reaches one is held there,
@@ -59,7 +60,9 @@
 //! # Performance
 //! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation.
 //! [`PathTimer::rest_point`] and a brake or resume that time-scales fit their limits: a few
-//! rounds of peaks over the pieces of the stretch (microseconds). A resume on a full line
+//! rounds of peaks over the pieces of the stretch (microseconds); a brake that time-scales
+//! then builds its staged stop, up to 7 stages of 7 candidate transfers and a 52-step
+//! bisection each (a few microseconds more). Most brakes are 1-D stops and never do. A resume on a full line
 //! piece runs one one-joint calculation (about a microsecond). No allocation.
 
 use super::profile::{Profile, Pva};
@@ -188,7 +191,8 @@ impl PathTimer {
         }
     }
 
-    /// The limits (D, E) of σ' and σ'' this timer brakes and resumes with.
+    /// The limits (D, E) of σ' and σ'' this timer brakes and resumes with (of a staged stop,
+    /// its first stage's).
     pub fn scale_limits(&self) -> (f64, f64) {
         (self.d, self.e)
     }
@@ -1208,7 +1212,13 @@ mod tests {
                     "tick {k}: rest point"
                 );
             }
-            if t.line.is_some() {
+            if let Some(lm) = &t.line {
+                // A staged brake can reach the landing piece slow and braking hard, where the
+                // quickest stop passes zero speed and comes back: still on the segment.
+                assert!(
+                    within_segment(&traj, lm, 1e-12),
+                    "tick {k}: off the segment"
+                );
                 braked += 1;
                 staged += usize::from(is_staged);
                 continue;

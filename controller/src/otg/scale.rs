@@ -42,7 +42,7 @@ pub struct Scale {
     tr: [Transfer; STAGES],
     /// Start time of each stage.
     t0: [f64; STAGES],
-    /// Number of stages (a default motion has one of no length, at rest).
+    /// Number of stages (none in a default motion, which rests at 0).
     n: usize,
 }
 
@@ -158,6 +158,12 @@ pub fn stage_limits(
     let splits = [0.5, 0.6, 0.7, 0.8, 0.9, 0.95].map(|f| f * d_max);
     let mut best: Option<((f64, f64), f64)> = None;
     for d in splits.into_iter().chain(prev) {
+        // A state cut in a stage's coast has |σ'| = D within rounding.
+        let d = if from.a.abs() <= d * (1.0 + 1e-12) {
+            d.max(from.a.abs())
+        } else {
+            d
+        };
         let e = e_for(d);
         let above_zero = from.a >= 0.0 || from.v >= from.a * from.a / (2.0 * e);
         if !(e > 0.0 && from.a.abs() <= d && above_zero) {
@@ -173,7 +179,9 @@ pub fn stage_limits(
 
 /// The staged stop (see the module doc) from σ = `from.v` (at most 1), σ' = `from.a` (at
 /// most 0) for the peaks `[V_k, A_k, J_k]` of joint k over the stretch it covers, with its
-/// first stage's limits. `None` when a stage has no limits.
+/// first stage's limits. `None` when the first stage has no limits. A later stage always has
+/// some in exact arithmetic (the previous stage's D stays valid as σ falls); should rounding
+/// leave it none, the stage before it runs to rest, valid under its own limits.
 pub fn staged_stop(
     limits: &Limits,
     dofs: usize,
@@ -185,12 +193,11 @@ pub fn staged_stop(
     }
     let mut out = Scale::default();
     let mut st = Pva { p: 0.0, ..from };
-    let (mut t, mut first, mut prev) = (0.0, None, None);
+    // σ falls monotonically in every stage (σ' ≤ 0 and the transfer does not pass below 0),
+    // so σ stays at or below where the stage starts.
+    let first = stage_limits(limits, dofs, &peaks, st.v, st, None)?;
+    let ((mut d, mut e), mut t) = (first, 0.0);
     for _ in 0..STAGES {
-        // σ falls monotonically (σ' ≤ 0 and the transfer does not pass below 0), so σ stays
-        // at or below where the stage starts.
-        let (d, e) = stage_limits(limits, dofs, &peaks, st.v, st, prev)?;
-        first.get_or_insert((d, e));
         let tr = transfer(st.v, st.a, 0.0, e, d);
         out.push(t, st, tr);
         // The next level below σ; none left: this stage runs to rest.
@@ -200,12 +207,15 @@ pub fn staged_stop(
         let Some(tc) = time_to_speed(st, &tr, level) else {
             break;
         };
-        st = transfer_at(st, &tr, tc);
-        st.v = level;
-        t += tc;
-        prev = Some(d);
+        let mut next = transfer_at(st, &tr, tc);
+        next.v = level;
+        // The next stage takes over where it has limits; else this one runs to rest.
+        let Some(de) = stage_limits(limits, dofs, &peaks, level, next, Some(d)) else {
+            break;
+        };
+        (st, t, (d, e)) = (next, t + tc, de);
     }
-    first.map(|de| (out, de))
+    Some((out, first))
 }
 
 /// The first time at which the velocity of the transfer `tr` from `start`, nonincreasing,
@@ -255,6 +265,27 @@ mod tests {
         [0.5, 0.95, 9.5]
     }
 
+    /// Samples `sc`: σ falls to 0 and stays at or above it, and the joint's acceleration and
+    /// jerk bounds hold with the nominal `peaks` at the sampled σ (the physical bound).
+    fn check(sc: &Scale, peaks: [f64; 3]) {
+        let [v, a, j] = peaks;
+        let n = 20_000;
+        let h = sc.duration() / n as f64;
+        let mut prev = sc.at(0.0);
+        for i in 1..=n {
+            let t = h * i as f64;
+            let s = sc.at(t);
+            assert!(s.v <= prev.v + 1e-12 && s.v >= -1e-12, "σ monotone at {t}");
+            let acc = a * s.v * s.v + v * s.a.abs();
+            assert!(acc <= 1.0 + 1e-9, "acceleration {acc} at {t}");
+            let sdd = (s.a - prev.a) / h;
+            let jerk = j * s.v.powi(3) + 3.0 * a * s.v * s.a.abs() + v * sdd.abs();
+            assert!(jerk <= 10.0 * (1.0 + 1e-3), "jerk {jerk} at {t}");
+            prev = s;
+        }
+        assert!(sc.last().v.abs() < 1e-9 && sc.last().a.abs() < 1e-9);
+    }
+
     #[test]
     fn a_staged_stop_keeps_each_stage_within_the_limits_valid_where_it_runs_and_is_quicker() {
         let l = limits();
@@ -271,23 +302,34 @@ mod tests {
             "staged {} against one stage {single}",
             sc.duration()
         );
-        // Sampled: σ falls from 1 to 0, and the joint's acceleration and jerk bounds hold
-        // with the nominal peaks at the stage's own σ level.
-        let [v, a, j] = peaks(0);
-        let n = 20_000;
-        let mut prev = sc.at(0.0);
-        for i in 1..=n {
-            let t = sc.duration() * i as f64 / n as f64;
-            let s = sc.at(t);
-            assert!(s.v <= prev.v + 1e-12 && s.v >= -1e-12, "σ monotone at {t}");
-            let acc = a * s.v * s.v + v * s.a.abs();
-            assert!(acc <= 1.0 + 1e-9, "acceleration {acc} at {t}");
-            let sdd = (s.a - prev.a) / (sc.duration() / n as f64);
-            let jerk = j * s.v.powi(3) + 3.0 * a * s.v * s.a.abs() + v * sdd.abs();
-            assert!(jerk <= 10.0 * (1.0 + 1e-3), "jerk {jerk} at {t}");
-            prev = s;
-        }
-        assert!(sc.last().v.abs() < 1e-9 && sc.last().a.abs() < 1e-9);
+        check(&sc, peaks(0));
+    }
+
+    /// From a state already braking (σ' < 0), and with a joint whose acceleration bound does
+    /// not grow as σ falls (A = 0: D's largest value stays the same, so a stage cut in its
+    /// coast, where |σ'| = D, goes on with the previous stage's D or none larger).
+    #[test]
+    fn a_staged_stop_from_a_braking_state_and_with_a_fixed_acceleration_bound() {
+        let l = limits();
+        let braking = Pva {
+            p: 0.0,
+            v: 0.8,
+            a: -0.05,
+        };
+        let (sc, _) = staged_stop(&l, 1, peaks, braking).unwrap();
+        assert!(sc.stages() > 1, "{} stages", sc.stages());
+        assert!((sc.at(0.0).v - 0.8).abs() < 1e-15 && (sc.at(0.0).a + 0.05).abs() < 1e-15);
+        check(&sc, peaks(0));
+        let fixed = |_: usize| [0.5, 0.0, 9.5];
+        let from = Pva {
+            p: 0.0,
+            v: 1.0,
+            a: 0.0,
+        };
+        let (sc, (d0, _)) = staged_stop(&l, 1, fixed, from).unwrap();
+        assert!(sc.stages() > 1, "{} stages", sc.stages());
+        assert!(d0 <= 2.0, "D {d0} beyond amax / V");
+        check(&sc, fixed(0));
     }
 
     #[test]
@@ -302,5 +344,7 @@ mod tests {
         // Moving up, or faster than the path: not a staged stop.
         let up = Pva { a: 0.1, ..from };
         assert!(staged_stop(&limits(), 1, peaks, up).is_none());
+        let fast = Pva { v: 1.1, ..from };
+        assert!(staged_stop(&limits(), 1, peaks, fast).is_none());
     }
 }

@@ -63,12 +63,13 @@
 //!
 //! **Braking reserve.** Corner pieces and the line pieces next to them are planned with
 //! `(1 − brake_reserve)·amax` and `(1 − brake_reserve)·jmax` (velocity at full vmax; default
-//! reserve 0.02, 0.05 before the path timer's staged stops). The reserve is what lets [`super::path_timer::PathTimer`] brake them by
-//! time-scaling within the limits, which it does only as a last resort: it brakes with 1-D
-//! stops along line pieces at the full limits wherever it can, which need no reserve. A line
-//! piece that ends at rest (on a stop or the last waypoint, from rest or from a corner) is
-//! planned at the full limits: a 1-D stop along it always fits, and a time-scaled motion
-//! that reaches it turns into a 1-D one there. So is one that *departs* from rest into a
+//! reserve 0.02, 0.05 before the path timer's staged stops). The reserve is what lets
+//! [`super::path_timer::PathTimer`] brake them by time-scaling within the limits, which it
+//! does only as a last resort: it brakes with 1-D stops along line pieces at the full limits
+//! wherever it can, which need no reserve. A line piece that ends at rest (on a stop or the
+//! last waypoint, from rest or from a corner) is planned at the full limits: a 1-D stop
+//! along it always fits, and a time-scaled motion that reaches it turns into a 1-D one
+//! there. So is one that *departs* from rest into a
 //! corner: time-scaling never reaches it (it starts at a rest point), and a brake on it
 //! stops along its segment, or runs on to a line piece where a stop fits or to its own end
 //! and time-scales from there. So a path of two waypoints takes exactly as long as one
