@@ -1,13 +1,17 @@
 //! Criterion benchmarks of the trajectory generator: `calculate()` on the fixture cases
 //! (4/5 and 10 joints) and the per-cycle evaluation; a 40-waypoint plan, its per-cycle
-//! evaluation and the path timer's tick (advance + rest point).
+//! evaluation, the path timer's tick (advance + rest point), and one transfer against the
+//! staged stop of a time-scaled brake (`otg::scale`) under that plan's peaks.
 #![allow(clippy::unwrap_used)]
 
 use std::hint::black_box;
 
 use controller::otg::eval::Case;
+use controller::otg::scale::staged_stop;
+use controller::otg::transfer::transfer;
 use controller::otg::{
-    Input, KinState, MAX_DOFS, PathTimer, Trajectory, WaypointInput, WaypointTrajectory, calculate,
+    Input, KinState, MAX_DOFS, PathTimer, Pva, Trajectory, WaypointInput, WaypointTrajectory,
+    calculate,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -112,6 +116,24 @@ fn bench_waypoints(c: &mut Criterion) {
             let st = timer.advance(&traj, 0.001);
             timer.rest_point(&traj, &mut rest);
             black_box(st.position[0] + rest[0])
+        })
+    });
+    // What a time-scaled brake adds to its limits' fit: the one transfer it replaces, and
+    // the staged stop under the same peaks.
+    let (d, e) = PathTimer::new(&traj).scale_limits();
+    c.bench_function("scale_one_transfer", |b| {
+        b.iter(|| black_box(transfer(1.0, 0.0, 0.0, black_box(e), black_box(d)).dur))
+    });
+    let from = Pva {
+        p: 0.0,
+        v: 1.0,
+        a: 0.0,
+    };
+    c.bench_function("scale_staged_stop", |b| {
+        b.iter(|| {
+            let peaks = |k: usize| traj.scaled_peaks(k);
+            let sc = staged_stop(traj.limits(), traj.dofs(), peaks, black_box(from));
+            black_box(sc.map(|(s, _)| s.duration()))
         })
     });
 }

@@ -61,8 +61,9 @@
 //! [`PathTimer::advance`] is one trajectory evaluation plus one 1-D profile evaluation.
 //! [`PathTimer::rest_point`] and a brake or resume that time-scales fit their limits: a few
 //! rounds of peaks over the pieces of the stretch (microseconds); a brake that time-scales
-//! then builds its staged stop, up to 7 stages of 7 candidate transfers and a 52-step
-//! bisection each (a few microseconds more). Most brakes are 1-D stops and never do. A resume on a full line
+//! then builds its staged stop, up to 7 stages of 7 candidate transfers and a root of the
+//! level crossing each (`scale_staged_stop` in the `otg` bench). Most brakes are 1-D stops
+//! or run on, and never do. A resume on a full line
 //! piece runs one one-joint calculation (about a microsecond). No allocation.
 
 use super::profile::{Profile, Pva};

@@ -18,6 +18,7 @@
 //! docs/otg.md has the measured brakes.
 
 use super::profile::Pva;
+use super::roots::newton_root;
 use super::transfer::{Transfer, transfer};
 use super::types::{Limits, MAX_DOFS};
 
@@ -219,7 +220,7 @@ pub fn staged_stop(
 }
 
 /// The first time at which the velocity of the transfer `tr` from `start`, nonincreasing,
-/// falls to `level`, or `None` when it stays above it.
+/// falls to `level` (within 1e-15), or `None` when it stays above it.
 fn time_to_speed(start: Pva, tr: &Transfer, level: f64) -> Option<f64> {
     let (mut st, mut t0) = (start, 0.0);
     for (j, d) in [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])] {
@@ -229,17 +230,14 @@ fn time_to_speed(start: Pva, tr: &Transfer, level: f64) -> Option<f64> {
             return Some(t0);
         }
         if end.v <= level {
-            // v(τ) = st.v + st.a·τ + j·τ²/2 falls through `level` once in [0, d].
-            let (mut lo, mut hi) = (0.0, d);
-            for _ in 0..52 {
-                let mid = 0.5 * (lo + hi);
-                if st.advance(j, mid).v > level {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            return Some(t0 + hi);
+            // v(τ) = st.v + st.a·τ + j·τ²/2 falls through `level` once in [0, d]: safeguarded
+            // Newton on v − level, whose slope is the acceleration.
+            let mut g = |tau: f64| {
+                let s = st.advance(j, tau);
+                (s.v - level, s.a)
+            };
+            let tau = newton_root(&mut g, 0.0, st.v - level, d, end.v - level, 1e-15);
+            return Some(t0 + tau.clamp(0.0, d));
         }
         st = end;
         t0 += d;
