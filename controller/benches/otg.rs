@@ -7,11 +7,10 @@
 use std::hint::black_box;
 
 use controller::otg::eval::Case;
-use controller::otg::scale::staged_stop;
+use controller::otg::scale::{RUNNING, staged_stop};
 use controller::otg::transfer::transfer;
 use controller::otg::{
-    Input, KinState, MAX_DOFS, PathTimer, Pva, Trajectory, WaypointInput, WaypointTrajectory,
-    calculate,
+    Input, KinState, MAX_DOFS, PathTimer, Trajectory, WaypointInput, WaypointTrajectory, calculate,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -124,15 +123,10 @@ fn bench_waypoints(c: &mut Criterion) {
     c.bench_function("scale_one_transfer", |b| {
         b.iter(|| black_box(transfer(1.0, 0.0, 0.0, black_box(e), black_box(d)).dur))
     });
-    let from = Pva {
-        p: 0.0,
-        v: 1.0,
-        a: 0.0,
-    };
     c.bench_function("scale_staged_stop", |b| {
         b.iter(|| {
             let peaks = |k: usize| traj.scaled_peaks(k);
-            let sc = staged_stop(traj.limits(), traj.dofs(), peaks, black_box(from));
+            let sc = staged_stop(traj.limits(), traj.dofs(), peaks, black_box(RUNNING));
             black_box(sc.map(|(s, _)| s.duration()))
         })
     });

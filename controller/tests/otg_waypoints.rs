@@ -13,9 +13,9 @@
 #![allow(clippy::unwrap_used)]
 
 use controller::motion::{JointLimits, Line};
-use controller::otg::scale::staged_stop;
+use controller::otg::scale::{RUNNING, staged_stop};
 use controller::otg::{
-    KinState, Limits, MAX_DOFS, PathPhase, PathTimer, Pva, WaypointInput, WaypointTrajectory,
+    KinState, Limits, MAX_DOFS, PathPhase, PathTimer, WaypointInput, WaypointTrajectory,
     polyline_distance,
 };
 use rand::{Rng, SeedableRng};
@@ -722,13 +722,8 @@ fn brake_time_sweep() {
         let traj = plan(&inp);
         let (dg, eg) = PathTimer::new(&traj).scale_limits();
         let global = controller::otg::transfer::transfer(1.0, 0.0, 0.0, eg, dg).dur;
-        let from = Pva {
-            p: 0.0,
-            v: 1.0,
-            a: 0.0,
-        };
         let peaks = |k: usize| traj.scaled_peaks(k);
-        if let Some((sc, _)) = staged_stop(traj.limits(), traj.dofs(), peaks, from) {
+        if let Some((sc, _)) = staged_stop(traj.limits(), traj.dofs(), peaks, RUNNING) {
             staged.push(sc.duration() / global);
         }
         let (corners, stops) = traj.corner_counts();

@@ -67,7 +67,7 @@
 //! piece runs one one-joint calculation (about a microsecond). No allocation.
 
 use super::profile::{Profile, Pva};
-use super::scale::{Scale, stage_limits, staged_stop};
+use super::scale::{RUNNING, Scale, stage_limits, staged_stop};
 use super::sync::{Trajectory, calculate};
 use super::transfer::{Transfer, transfer};
 use super::types::{Input, Joints, KinState, MAX_DOFS};
@@ -163,7 +163,7 @@ impl PathTimer {
             traj.limits(),
             traj.dofs(),
             |k| traj.scaled_peaks(k),
-            SIGMA_ONE,
+            RUNNING,
         )
         .map_or(transfer(1.0, 0.0, 0.0, e, d).dur, |(sc, _)| sc.duration());
         PathTimer {
@@ -934,15 +934,8 @@ fn global_scale_limits(traj: &WaypointTrajectory) -> (f64, f64) {
 /// peaks `[V_k, A_k, J_k]` of joint k: [`stage_limits`] at σ = 1 for a stop from σ = 1
 /// (zero without a reserve, which validation rules out).
 fn scale_limits(traj: &WaypointTrajectory, peaks: impl Fn(usize) -> [f64; 3]) -> (f64, f64) {
-    stage_limits(traj.limits(), traj.dofs(), peaks, 1.0, SIGMA_ONE, None).unwrap_or((0.0, 0.0))
+    stage_limits(traj.limits(), traj.dofs(), peaks, 1.0, RUNNING, None).unwrap_or((0.0, 0.0))
 }
-
-/// Running at σ = 1: where a brake from the nominal trajectory starts.
-const SIGMA_ONE: Pva = Pva {
-    p: 0.0,
-    v: 1.0,
-    a: 0.0,
-};
 
 /// Joint k's `[V_k, A_k, J_k]` from peaks laid out as `[velocities, accelerations, jerks]`.
 fn peaks_of(pk: &[Joints; 3], k: usize) -> [f64; 3] {

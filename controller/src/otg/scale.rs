@@ -33,6 +33,14 @@ pub const STAGES: usize = 7;
 /// 0.109 / 0.119; eight levels from 0.995 to 0.35, 0.101 / 0.107.
 pub const STAGE_AT: [f64; STAGES - 1] = [0.99, 0.97, 0.93, 0.86, 0.75, 0.55];
 
+/// Running at σ = 1, σ' = 0 (at path time 0): where a brake from the nominal trajectory
+/// starts.
+pub const RUNNING: Pva = Pva {
+    p: 0.0,
+    v: 1.0,
+    a: 0.0,
+};
+
 /// A time-scale motion: position = path time since its start, velocity = σ, acceleration
 /// = σ'. One transfer (a resume, or a brake under one set of limits), or the stages of a
 /// staged stop, each a transfer played from its start time until the next stage starts.
@@ -287,11 +295,7 @@ mod tests {
     #[test]
     fn a_staged_stop_keeps_each_stage_within_the_limits_valid_where_it_runs_and_is_quicker() {
         let l = limits();
-        let from = Pva {
-            p: 0.0,
-            v: 1.0,
-            a: 0.0,
-        };
+        let from = RUNNING;
         let (sc, (d0, e0)) = staged_stop(&l, 1, peaks, from).unwrap();
         let single = transfer(1.0, 0.0, 0.0, e0, d0).dur;
         assert!(sc.stages() == STAGES, "{} stages", sc.stages());
@@ -319,11 +323,7 @@ mod tests {
         assert!((sc.at(0.0).v - 0.8).abs() < 1e-15 && (sc.at(0.0).a + 0.05).abs() < 1e-15);
         check(&sc, peaks(0));
         let fixed = |_: usize| [0.5, 0.0, 9.5];
-        let from = Pva {
-            p: 0.0,
-            v: 1.0,
-            a: 0.0,
-        };
+        let from = RUNNING;
         let (sc, (d0, _)) = staged_stop(&l, 1, fixed, from).unwrap();
         assert!(sc.stages() > 1, "{} stages", sc.stages());
         assert!(d0 <= 2.0, "D {d0} beyond amax / V");
@@ -333,11 +333,7 @@ mod tests {
     #[test]
     fn without_a_reserve_there_are_no_limits() {
         let full = |_: usize| [0.5, 1.0, 10.0];
-        let from = Pva {
-            p: 0.0,
-            v: 1.0,
-            a: 0.0,
-        };
+        let from = RUNNING;
         assert!(staged_stop(&limits(), 1, full, from).is_none());
         // Moving up, or faster than the path: not a staged stop.
         let up = Pva { a: 0.1, ..from };
