@@ -641,11 +641,11 @@ impl PathTimer {
             v: self.sigma,
             a: self.sigma_dot,
         };
-        let staged = match &pk {
-            Some(pk) => staged_stop(traj.limits(), traj.dofs(), |k| peaks_of(pk, k), from),
-            None => staged_stop(traj.limits(), traj.dofs(), |k| traj.scaled_peaks(k), from),
+        let peaks = |k| {
+            pk.as_ref()
+                .map_or_else(|| traj.scaled_peaks(k), |pk| peaks_of(pk, k))
         };
-        if let Some((sc, _)) = staged
+        if let Some((sc, _)) = staged_stop(traj.limits(), traj.dofs(), peaks, from)
             && sc.duration() < self.scale.duration()
             && sc.last().p <= self.scale.last().p
         {
