@@ -65,7 +65,8 @@ impl Scale {
 
     fn push(&mut self, t0: f64, start: Pva, tr: Transfer) {
         // The stage count is bounded by the callers' loops (at most STAGES).
-        if let Some(i) = (self.n < STAGES).then_some(self.n) {
+        if self.n < STAGES {
+            let i = self.n;
             self.start[i] = start;
             self.tr[i] = tr;
             self.t0[i] = t0;
@@ -102,13 +103,18 @@ impl Scale {
     }
 }
 
-/// The state `t` after `start` of the transfer `tr` (jerk `tr.j`, 0, `−tr.j` over its three
-/// phases), extended after its end with the final acceleration.
+/// The jerk and duration of each of the three phases of the transfer `tr` (jerk `tr.j`, 0,
+/// `−tr.j`), rounding's negative durations as zero.
+fn phases(tr: &Transfer) -> [(f64, f64); 3] {
+    [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])].map(|(j, d)| (j, d.max(0.0)))
+}
+
+/// The state `t` after `start` of the transfer `tr`, extended after its end with the final
+/// acceleration.
 fn transfer_at(start: Pva, tr: &Transfer, t: f64) -> Pva {
     let mut st = start;
     let mut left = t.max(0.0);
-    for (j, d) in [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])] {
-        let d = d.max(0.0);
+    for (j, d) in phases(tr) {
         if left <= d {
             return st.advance(j, left);
         }
@@ -231,8 +237,7 @@ pub fn staged_stop(
 /// falls to `level` (within 1e-15), or `None` when it stays above it.
 fn time_to_speed(start: Pva, tr: &Transfer, level: f64) -> Option<f64> {
     let (mut st, mut t0) = (start, 0.0);
-    for (j, d) in [(tr.j, tr.t[0]), (0.0, tr.t[1]), (-tr.j, tr.t[2])] {
-        let d = d.max(0.0);
+    for (j, d) in phases(tr) {
         let end = st.advance(j, d);
         if st.v <= level {
             return Some(t0);
